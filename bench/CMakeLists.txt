@@ -1,0 +1,6 @@
+file(GLOB _bench_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cpp)
+if(_bench_srcs)
+  add_executable(dirclust_bench ${_bench_srcs})
+  target_link_libraries(dirclust_bench PRIVATE dirclust dirclust_importers benchmark::benchmark
+    benchmark::benchmark_main dirclust_warnings)
+endif()

@@ -1,0 +1,5 @@
+file(GLOB DIRCLUST_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_executable(dirclust_cli ${DIRCLUST_CLI_SOURCES})
+set_target_properties(dirclust_cli PROPERTIES OUTPUT_NAME dirclust)
+target_link_libraries(dirclust_cli PRIVATE dirclust dirclust_importers dirclust_exporters
+  dirclust_validate CLI11::CLI11 nlohmann_json::nlohmann_json TBB::tbb dirclust_warnings)

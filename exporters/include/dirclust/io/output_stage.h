@@ -1,0 +1,40 @@
+// Writing outputs without ever leaving partial files: every file of a run is written into a
+// staging folder inside the output directory and moved into place only when the whole run
+// succeeded. A run that fails (or is interrupted) leaves the output directory as it was.
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+namespace dirclust::io {
+
+class OutputStage {
+public:
+    /// Creates `dir` if needed and a staging folder inside it. Throws dirclust::Error if the
+    /// directory cannot be created or written (checked before any work is done).
+    explicit OutputStage(const std::filesystem::path& dir);
+    ~OutputStage();  ///< removes the staging folder unless commit() ran
+    OutputStage(const OutputStage&) = delete;
+    OutputStage& operator=(const OutputStage&) = delete;
+
+    /// Path inside the staging folder for an output named relative to `dir`
+    /// (subfolders are created).
+    std::filesystem::path path(const std::string& relative) const;
+    void writeText(const std::string& relative, const std::string& content) const;
+    /// Moves every staged file into `dir` (each by rename, replacing older files).
+    void commit();
+    const std::filesystem::path& dir() const { return m_dir; }
+
+private:
+    std::filesystem::path m_dir;
+    std::filesystem::path m_stage;
+    bool m_committed = false;
+};
+
+/// Writes `content` to `file` through a temporary name and a rename.
+void writeFileAtomic(const std::filesystem::path& file, const std::string& content);
+
+/// Removes staging folders of interrupted runs; registered signal handlers call it.
+void removeActiveStages() noexcept;
+
+}  // namespace dirclust::io

@@ -1,0 +1,25 @@
+// USD (.usda text) reading and writing for the subset DESIGN 4.1 and the importers issue
+// list. There is no USD library in Debian; this is a strict reader: anything outside the
+// subset is an error naming the prim path and the construct.
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+#include "dirclust/scene.h"
+
+namespace dirclust::io {
+
+/// Reads a whole stage as a scene (meshes, materials, camera, upAxis, metersPerUnit).
+Scene loadUsdScene(const std::filesystem::path& path);
+
+/// Appends a stage's meshes and materials to `scene` (a `{"usd": ...}` object), with
+/// `worldFromStage` applied (row-major 4x4, identity when null); object names are
+/// prefixed with `prefix` + "/".
+void appendUsdStage(Scene& scene, const std::filesystem::path& path, const std::string& prefix,
+                    const double* worldFromStage);
+
+/// Writes the scene as .usda text (DESIGN 4.3 scene.usda).
+std::string writeUsda(const Scene& scene);
+
+}  // namespace dirclust::io

@@ -1,0 +1,33 @@
+# One GoogleTest binary per layer (core, importers, exporters, validate, cli), each linking
+# only its layer and the layers below, so that a layer is tested on its own and one layer in
+# progress does not stop the others from building. All run under ctest.
+include(GoogleTest)
+
+function(dirclust_layer_tests layer)
+  file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${layer}/*.cpp)
+  if(NOT _srcs)
+    return()
+  endif()
+  add_executable(${layer}_tests ${_srcs})
+  target_link_libraries(${layer}_tests PRIVATE ${ARGN} GTest::gtest GTest::gtest_main
+    nlohmann_json::nlohmann_json TBB::tbb dirclust_warnings)
+  target_include_directories(${layer}_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${layer}_tests PRIVATE
+    DIRCLUST_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    DIRCLUST_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+    DIRCLUST_CLI="$<TARGET_FILE:dirclust_cli>")
+  gtest_discover_tests(${layer}_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+endfunction()
+
+dirclust_layer_tests(core dirclust embree)
+dirclust_layer_tests(importers dirclust dirclust_importers OpenMeshCore dirclust_opensubdiv)
+dirclust_layer_tests(exporters dirclust dirclust_importers dirclust_exporters embree
+  OpenMeshCore OpenEXR::OpenEXR OpenColorIO::OpenColorIO)
+dirclust_layer_tests(validate dirclust dirclust_importers dirclust_exporters dirclust_validate
+  embree)
+dirclust_layer_tests(cli dirclust dirclust_importers dirclust_exporters dirclust_validate)
+foreach(t validate_tests cli_tests)
+  if(TARGET ${t})
+    add_dependencies(${t} dirclust_cli)
+  endif()
+endforeach()

@@ -1,0 +1,2 @@
+// The validation library (Monte Carlo reference, comparisons); sources land here.
+namespace dirclust::validate {}
