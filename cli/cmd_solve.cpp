@@ -1,12 +1,182 @@
+// dirclust solve SCENE --out DIR: hierarchical radiosity with clustering; writes
+// report.json, faces.csv and the exported forms of DESIGN 4.3 into DIR.
+#include <cmath>
+#include <cstdio>
+
+#include <nlohmann/json.hpp>
+
 #include "commands.h"
 #include "dirclust/error.h"
+#include "dirclust/io/faces_csv.h"
+#include "dirclust/io/output_stage.h"
+#include "dirclust/io/scene_io.h"
+#include "dirclust/solver.h"
+#include "run_info.h"
+#include "solve_outputs.h"
 
 namespace dirclust::cli {
 
-void addSolveCommand(CLI::App& app, Globals&) {
-    CLI::App* sub = app.add_subcommand("solve", "(not available yet)");
-    sub->allow_extras();
-    sub->callback([] { throw Error("dirclust solve: not available in this build yet"); });
+namespace {
+
+struct SolveArgs {
+    std::string scene, out, clustering, visibility, gather, window;
+    int shOrder = 2, rays = 4, threads = 0;
+    double epsilon = 1e-3, timeBudget = 0;
+    uint64_t seed = 1, maxMemory = 0;
+    CLI::Option *clusteringOpt = nullptr, *shOrderOpt = nullptr, *epsilonOpt = nullptr, *visibilityOpt = nullptr,
+                *raysOpt = nullptr;
+};
+
+ShWindow parseWindow(const std::string& w) {
+    if (w == "none") return ShWindow::None;
+    if (w == "hanning") return ShWindow::Hanning;
+    if (w == "lanczos") return ShWindow::Lanczos;
+    throw Error("--sh-window = \"" + w + "\" is not one of none, hanning, lanczos");
+}
+
+uint64_t defaultMaxMemory() {
+    std::ifstream in("/proc/meminfo");
+    std::string key;
+    uint64_t kb = 0;
+    while (in >> key >> kb) {
+        if (key == "MemTotal:") return kb * 1024ull / 2;  // half of physical memory
+        in.ignore(1 << 20, '\n');
+    }
+    return 0;
+}
+
+void runSolve(const SolveArgs& a, const Globals& globals) {
+    const auto t0 = std::chrono::steady_clock::now();
+    io::OutputStage stage(a.out);  // an unwritable output is reported before any work
+    Scene scene = io::loadScene(a.scene);
+    for (const std::string& w : scene.warnings) log(LogLevel::Warning, w);
+    const double tLoad = secondsSince(t0);
+
+    SolverOptions opt;
+    // Scene defaults first, then flags given on the command line.
+    if (scene.solver.clustering) opt.clustering = parseClustering(*scene.solver.clustering);
+    if (scene.solver.shOrder) opt.shOrder = *scene.solver.shOrder;
+    if (scene.solver.epsilon) opt.epsilon = *scene.solver.epsilon;
+    if (scene.solver.visibility) opt.visibility = parseVisibility(*scene.solver.visibility);
+    if (scene.solver.rays) opt.rays = *scene.solver.rays;
+    try {
+        if (a.clusteringOpt->count()) opt.clustering = parseClustering(a.clustering);
+        if (a.visibilityOpt->count()) opt.visibility = parseVisibility(a.visibility);
+    } catch (const Error& e) {
+        throw Error(std::string("--") + e.what());
+    }
+    if (a.shOrderOpt->count()) opt.shOrder = a.shOrder;
+    if (a.epsilonOpt->count()) opt.epsilon = a.epsilon;
+    if (a.raysOpt->count()) opt.rays = a.rays;
+    if (!a.gather.empty()) opt.gather = parseGatherMode(a.gather);
+    opt.shWindow = parseWindow(a.window);
+    opt.threads = a.threads;
+    opt.seed = a.seed;
+    opt.timeBudgetSeconds = a.timeBudget;
+    opt.maxMemoryBytes = a.maxMemory ? a.maxMemory : defaultMaxMemory();
+    opt.validate();
+
+    const auto t1 = std::chrono::steady_clock::now();
+    Solver solver(scene, opt);
+    solver.solve(makeProgress(globals));
+    if (interrupted()) throw Cancelled();
+    const double tSolver = secondsSince(t1);
+    const SolverStats& st = solver.stats();
+    const Solution solution = solver.solution();
+
+    const auto t2 = std::chrono::steady_clock::now();
+    stage.writeText("faces.csv", io::formatFacesCsv(scene, solution.polygonRadiosity, solution.polygonArea, nullptr));
+    const ExportSummary exported = writeSolveOutputs(stage, a.scene, scene, solution, globals);
+    const double tExport = secondsSince(t2);
+
+    nlohmann::ordered_json r;
+    r["scene"] = a.scene;
+    r["clustering"] = toString(opt.clustering);
+    r["sh_order"] = opt.shOrder;
+    r["sh_window"] = a.window;
+    r["epsilon"] = opt.epsilon;
+    r["visibility"] = toString(opt.visibility);
+    r["rays"] = opt.rays;
+    r["gather"] = toString(opt.gather);
+    r["seed"] = opt.seed;
+    r["input"] = {{"polygons", scene.polygonCount()},
+                  {"faces", scene.faceCount()},
+                  {"lights", scene.lights.size()},
+                  {"skipped_degenerate_faces", scene.skippedDegenerateFaces},
+                  {"warnings", scene.warnings}};
+    r["hierarchy"] = {{"clusters", st.clusters},
+                      {"elements", st.elements},
+                      {"leaf_elements", st.leafElements},
+                      {"links", st.links},
+                      {"cluster_links", st.clusterLinks},
+                      {"refinement_passes", st.refinementPasses}};
+    r["iterations"] = st.iterations;
+    r["residual"] = st.residual;
+    r["error_estimate"] = st.errorEstimate;
+    r["converged"] = st.converged;
+    r["stop_reason"] = st.stopReason;
+    r["rays_cast"] = st.rays;
+    const double total = secondsSince(t0);
+    r["timing_s"] = {{"load", tLoad},
+                     {"build", st.timeBuild},
+                     {"refine", st.timeRefine},
+                     {"solve", st.timeSolve},
+                     {"solver_total", tSolver},
+                     {"export", tExport},
+                     {"total", total}};
+    r["memory_bytes"] = {{"peak_rss", peakRssBytes()},
+                         {"solver", st.bytesSolver},
+                         {"sh", {{"clusters", st.bytesShClusters}, {"elements", st.bytesShElements}}},
+                         {"transmittance", st.bytesTransmittance}};
+    r["limits"] = {{"time_budget_s", opt.timeBudgetSeconds},
+                   {"time_budget_exhausted", st.budgetExhausted},
+                   {"max_memory_bytes", opt.maxMemoryBytes},
+                   {"memory_limited", st.memoryLimited}};
+    r["energy"] = {{"emitted", st.emitted}, {"absorbed", st.absorbed}, {"escaped", st.escaped}, {"balance_rel", st.balanceRel}};
+    nlohmann::ordered_json objects = nlohmann::ordered_json::array();
+    for (size_t o = 0; o < scene.objects.size(); ++o) {
+        double area = 0;
+        Rgb b;
+        for (size_t p = 0; p < solution.polygonArea[o].size(); ++p) {
+            area += solution.polygonArea[o][p];
+            b += solution.polygonRadiosity[o][p] * solution.polygonArea[o][p];
+        }
+        if (area > 0) b = b / area;
+        objects.push_back({{"name", scene.objects[o].name}, {"area", area}, {"radiosity", {b.r, b.g, b.b}}});
+    }
+    r["objects"] = objects;
+    r["outputs"] = exported.files;
+    stage.writeText("report.json", r.dump(2) + "\n");
+    if (interrupted()) throw Cancelled();
+    stage.commit();
+    if (!globals.quiet)
+        std::fprintf(stderr,
+                     "solved %s: %zu polygons, %llu clusters, %llu elements, %llu links, %d iterations "
+                     "(residual %.2g, error estimate %.2g) in %.2f s -> %s\n",
+                     a.scene.c_str(), scene.polygonCount(), (unsigned long long)st.clusters,
+                     (unsigned long long)st.elements, (unsigned long long)st.links, st.iterations, st.residual,
+                     st.errorEstimate, total, a.out.c_str());
+}
+
+}  // namespace
+
+void addSolveCommand(CLI::App& app, Globals& globals) {
+    auto args = std::make_shared<SolveArgs>();
+    CLI::App* sub = app.add_subcommand("solve", "Solve global illumination for a scene");
+    sub->add_option("scene", args->scene, "Scene file (.json or .usda)")->required();
+    sub->add_option("--out,-o", args->out, "Output directory")->required();
+    args->clusteringOpt = sub->add_option("--clustering", args->clustering, "directional | isotropic | none (default directional)");
+    args->shOrderOpt = sub->add_option("--sh-order", args->shOrder, "SH order of cluster distributions (0..16, default 2)");
+    sub->add_option("--sh-window", args->window, "none | hanning | lanczos (default none)")->default_val("none");
+    args->epsilonOpt = sub->add_option("--epsilon", args->epsilon, "Refinement threshold relative to emitted power (default 1e-3)");
+    sub->add_option("--time-budget", args->timeBudget, "Seconds for refinement and solve (0 = unlimited)");
+    args->visibilityOpt = sub->add_option("--visibility", args->visibility, "rays | extinction | isotropic-extinction");
+    args->raysOpt = sub->add_option("--rays", args->rays, "Occlusion rays per link (1..1024, default 4)");
+    sub->add_option("--gather", args->gather, "immediate-push (default) | stored");
+    sub->add_option("--threads", args->threads, "Worker threads (0 = all)");
+    sub->add_option("--seed", args->seed, "Random seed for visibility samples");
+    sub->add_option("--max-memory", args->maxMemory, "Stop refinement before using this many bytes (default: half of RAM)");
+    sub->callback([args, &globals] { runSolve(*args, globals); });
 }
 
 }  // namespace dirclust::cli

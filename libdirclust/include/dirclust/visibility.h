@@ -1,0 +1,43 @@
+// Ray visibility between points, behind one small interface (Embree 3 is the engine).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "dirclust/scene.h"
+
+namespace dirclust {
+
+/// A segment to test: from `origin` along `direction` (not normalised) for t in
+/// (tNear, tFar), in units of |direction|.
+struct Segment {
+    Vec3 origin;
+    Vec3 direction;
+    float tNear = 0;
+    float tFar = 1;
+};
+
+class Visibility {
+public:
+    /// Builds an occlusion structure over every face of the scene (the finest explicit
+    /// level for objects that have one). Throws dirclust::Error if Embree fails.
+    explicit Visibility(const Scene& scene);
+    ~Visibility();
+    Visibility(const Visibility&) = delete;
+    Visibility& operator=(const Visibility&) = delete;
+
+    /// occluded[i] = 1 when something blocks segments[i]. Thread-safe; batches of 16 go
+    /// through rtcOccluded16.
+    void occluded(const Segment* segments, size_t count, uint8_t* occluded) const;
+    /// First hit along a ray (for probes): returns false on a miss.
+    bool intersect(const Vec3& origin, const Vec3& direction, double tFar, double* tHit) const;
+
+    uint64_t raysCast() const;
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> m_impl;
+};
+
+}  // namespace dirclust

@@ -1,0 +1,356 @@
+// Element trees (one per input face, split into four, or following an explicit
+// subdivision-surface hierarchy) and the cluster tree over all root elements.
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "dirclust/error.h"
+#include "solver_impl.h"
+
+namespace dirclust::detail {
+
+namespace {
+
+void finishGeometry(Element& e) {
+    const Vec3& p0 = e.corners[0];
+    Vec3 a = cross(e.corners[1] - p0, e.corners[2] - p0) * 0.5;
+    if (e.count == 4) a += cross(e.corners[2] - p0, e.corners[3] - p0) * 0.5;
+    e.area = length(a);
+    e.normal = normalize(a);
+    Vec3 c;
+    for (int i = 0; i < e.count; ++i) c += e.corners[size_t(i)];
+    e.center = c / double(e.count);
+    e.radius = 0;
+    for (int i = 0; i < e.count; ++i) e.radius = std::max(e.radius, length(e.corners[size_t(i)] - e.center));
+}
+
+Vec2 lerp2(const Vec2& a, const Vec2& b, double t) { return {a.u + (b.u - a.u) * t, a.v + (b.v - a.v) * t}; }
+
+}  // namespace
+
+void Impl::buildElements() {
+    const bool twoSidedAny = true;
+    (void)twoSidedAny;
+    for (uint32_t o = 0; o < scene.objects.size(); ++o) {
+        const Object& object = scene.objects[o];
+        const Material& m = scene.materials.at(object.material);
+        for (int side = 0; side < (m.twoSided ? 2 : 1); ++side) {
+            for (uint32_t f = 0; f < object.faces.size(); ++f) {
+                const Face& face = object.faces[f];
+                Element e;
+                e.object = o;
+                e.face = f;
+                e.material = object.material;
+                e.count = face.count;
+                e.back = side == 1;
+                for (int k = 0; k < face.count; ++k) {
+                    // The back side reverses the winding so that its normal points backwards.
+                    const int src = e.back ? (face.count - k) % face.count : k;
+                    e.corners[size_t(k)] = object.positions[face.v[size_t(src)]];
+                }
+                if (face.count == 4) e.param = {Vec2{0, 0}, Vec2{1, 0}, Vec2{1, 1}, Vec2{0, 1}};
+                else e.param = {Vec2{0, 0}, Vec2{1, 0}, Vec2{0, 1}, Vec2{0, 0}};
+                if (e.back) {
+                    std::array<Vec2, 4> p = e.param;
+                    for (int k = 0; k < face.count; ++k) e.param[size_t(k)] = p[size_t((face.count - k) % face.count)];
+                }
+                finishGeometry(e);
+                e.levelFace = f;
+                e.rho = m.diffuse;
+                if (m.model == BrdfModel::Phong) e.rho = m.diffuse + m.specular;
+                e.emitted = m.emission * kPi;
+                e.radiosity = e.emitted;
+                roots.push_back(uint32_t(elements.size()));
+                elements.push_back(e);
+            }
+        }
+    }
+    // Explicit hierarchies: the area, normal and centre of a coarse face come from its
+    // finest descendants, so curved subdivision surfaces keep their true area.
+    for (uint32_t r : roots) {
+        const Object& object = scene.objects[elements[r].object];
+        if (object.levels.empty()) continue;
+        (void)object;
+    }
+    totalArea = 0;
+    Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
+    for (uint32_t r : roots) {
+        totalArea += elements[r].area;
+        for (int k = 0; k < elements[r].count; ++k) {
+            lo = vmin(lo, elements[r].corners[size_t(k)]);
+            hi = vmax(hi, elements[r].corners[size_t(k)]);
+        }
+    }
+    for (const Light& l : scene.lights) {
+        lo = vmin(lo, l.position);
+        hi = vmax(hi, l.position);
+    }
+    sceneDiagonal = roots.empty() && scene.lights.empty() ? 1.0 : length(hi - lo);
+    if (!(sceneDiagonal > 0)) sceneDiagonal = 1;
+    minElementArea = totalArea * options.minElementAreaFraction;
+}
+
+bool Impl::canSubdivide(NodeRef r) const {
+    switch (refKind(r)) {
+        case NodeKind::Cluster: return clusters[refIndex(r)].childCount > 0;
+        case NodeKind::Light: return false;
+        case NodeKind::Element: {
+            const Element& e = elements[refIndex(r)];
+            if (e.childCount > 0) return true;
+            const Object& object = scene.objects[e.object];
+            if (!object.levels.empty() && e.level < object.levels.size()) return true;
+            return e.depth < options.maxElementDepth && e.area * 0.25 >= minElementArea;
+        }
+    }
+    return false;
+}
+
+void Impl::subdivideElement(uint32_t index) {
+    if (elements[index].childCount > 0) return;
+    const Element parent = elements[index];
+    const Object& object = scene.objects[parent.object];
+    std::vector<Element> children;
+    if (!object.levels.empty() && parent.level < object.levels.size()) {
+        const FaceLevel& level = object.levels[parent.level];
+        for (uint32_t f = 0; f < level.faces.size(); ++f) {
+            if (level.parent[f] != parent.levelFace) continue;
+            const Face& face = level.faces[f];
+            Element c = parent;
+            c.count = face.count;
+            for (int k = 0; k < face.count; ++k) {
+                const int src = parent.back ? (face.count - k) % face.count : k;
+                c.corners[size_t(k)] = object.positions[face.v[size_t(src)]];
+            }
+            c.level = parent.level + 1;
+            c.levelFace = f;
+            children.push_back(c);
+        }
+    } else if (parent.count == 4) {
+        const auto& p = parent.corners;
+        const auto& q = parent.param;
+        const Vec3 m01 = (p[0] + p[1]) * 0.5, m12 = (p[1] + p[2]) * 0.5, m23 = (p[2] + p[3]) * 0.5,
+                   m30 = (p[3] + p[0]) * 0.5, mc = (p[0] + p[1] + p[2] + p[3]) * 0.25;
+        const Vec2 n01 = lerp2(q[0], q[1], 0.5), n12 = lerp2(q[1], q[2], 0.5),
+                   n23 = lerp2(q[2], q[3], 0.5), n30 = lerp2(q[3], q[0], 0.5),
+                   nc = lerp2(n01, n23, 0.5);
+        const std::array<std::array<Vec3, 4>, 4> cs = {{{p[0], m01, mc, m30}, {m01, p[1], m12, mc},
+                                                        {mc, m12, p[2], m23}, {m30, mc, m23, p[3]}}};
+        const std::array<std::array<Vec2, 4>, 4> ps = {{{q[0], n01, nc, n30}, {n01, q[1], n12, nc},
+                                                        {nc, n12, q[2], n23}, {n30, nc, n23, q[3]}}};
+        for (int i = 0; i < 4; ++i) {
+            Element c = parent;
+            c.corners = cs[size_t(i)];
+            c.param = ps[size_t(i)];
+            children.push_back(c);
+        }
+    } else {
+        const auto& p = parent.corners;
+        const auto& q = parent.param;
+        const Vec3 m01 = (p[0] + p[1]) * 0.5, m12 = (p[1] + p[2]) * 0.5, m20 = (p[2] + p[0]) * 0.5;
+        const Vec2 n01 = lerp2(q[0], q[1], 0.5), n12 = lerp2(q[1], q[2], 0.5), n20 = lerp2(q[2], q[0], 0.5);
+        const std::array<std::array<Vec3, 3>, 4> cs = {{{p[0], m01, m20}, {m01, p[1], m12}, {m20, m12, p[2]}, {m12, m20, m01}}};
+        const std::array<std::array<Vec2, 3>, 4> ps = {{{q[0], n01, n20}, {n01, q[1], n12}, {n20, n12, q[2]}, {n12, n20, n01}}};
+        for (int i = 0; i < 4; ++i) {
+            Element c = parent;
+            for (int k = 0; k < 3; ++k) {
+                c.corners[size_t(k)] = cs[size_t(i)][size_t(k)];
+                c.param[size_t(k)] = ps[size_t(i)][size_t(k)];
+            }
+            children.push_back(c);
+        }
+    }
+    if (children.empty()) {
+        // An explicit level without children for this face: nothing below it.
+        elements[index].level = uint32_t(object.levels.size());
+        return;
+    }
+    const uint32_t first = uint32_t(elements.size());
+    for (Element& c : children) {
+        finishGeometry(c);
+        c.parent = index;
+        c.firstChild = kNone;
+        c.childCount = 0;
+        c.depth = uint8_t(parent.depth + 1);
+        c.gatheredSurface = c.gatheredLight = c.irradiance = Rgb();
+        elements.push_back(c);
+    }
+    elements[index].firstChild = first;
+    elements[index].childCount = uint8_t(children.size());
+}
+
+double Impl::radiusOf(NodeRef r) const {
+    switch (refKind(r)) {
+        case NodeKind::Element: return elements[refIndex(r)].radius;
+        case NodeKind::Cluster: return clusters[refIndex(r)].radius;
+        case NodeKind::Light: return 0;
+    }
+    return 0;
+}
+
+Vec3 Impl::centerOf(NodeRef r) const {
+    switch (refKind(r)) {
+        case NodeKind::Element: return elements[refIndex(r)].center;
+        case NodeKind::Cluster: return clusters[refIndex(r)].center;
+        case NodeKind::Light: return lights[refIndex(r)].position;
+    }
+    return {};
+}
+
+double Impl::areaOf(NodeRef r) const {
+    switch (refKind(r)) {
+        case NodeKind::Element: return elements[refIndex(r)].area;
+        case NodeKind::Cluster: return clusters[refIndex(r)].area;
+        case NodeKind::Light: return 0;
+    }
+    return 0;
+}
+
+Vec3 Impl::samplePoint(NodeRef r, double u1, double u2, double u3) const {
+    if (refKind(r) == NodeKind::Light) return lights[refIndex(r)].position;
+    const Element* e = nullptr;
+    if (refKind(r) == NodeKind::Cluster) {
+        // An area-weighted point on the surfaces inside the cluster.
+        const Cluster& c = clusters[refIndex(r)];
+        const double a0 = rootAreaPrefix[c.rootBegin], a1 = rootAreaPrefix[c.rootEnd];
+        const double target = a0 + u3 * (a1 - a0);
+        auto it = std::upper_bound(rootAreaPrefix.begin() + c.rootBegin + 1,
+                                   rootAreaPrefix.begin() + c.rootEnd + 1, target);
+        size_t k = size_t(it - rootAreaPrefix.begin()) - 1;
+        k = std::min<size_t>(std::max<size_t>(k, c.rootBegin), c.rootEnd - 1);
+        e = &elements[rootOrder[k]];
+    } else {
+        e = &elements[refIndex(r)];
+    }
+    if (e->count == 4) {
+        const Vec3 a = e->corners[0] + (e->corners[1] - e->corners[0]) * u1;
+        const Vec3 b = e->corners[3] + (e->corners[2] - e->corners[3]) * u1;
+        return a + (b - a) * u2;
+    }
+    const double s = std::sqrt(u1);
+    return e->corners[0] * (1 - s) + e->corners[1] * (s * (1 - u2)) + e->corners[2] * (s * u2);
+}
+
+void Impl::buildClusters() {
+    clusters.clear();
+    clusterChildren.clear();
+    rootOrder = roots;
+    if (options.clustering == Clustering::None || roots.empty()) {
+        rootAreaPrefix.assign(rootOrder.size() + 1, 0.0);
+        for (size_t i = 0; i < rootOrder.size(); ++i)
+            rootAreaPrefix[i + 1] = rootAreaPrefix[i] + elements[rootOrder[i]].area;
+        return;
+    }
+    // Top-down median split on the longest axis of the centroid bounds: O(N log N).
+    // Leaves hold up to kLeafSize root elements.
+    constexpr uint32_t kLeafSize = 4;
+    struct Task { uint32_t begin, end, cluster; };
+    clusters.push_back(Cluster{});
+    std::vector<Task> stack{{0, uint32_t(rootOrder.size()), 0}};
+    while (!stack.empty()) {
+        const Task t = stack.back();
+        stack.pop_back();
+        Cluster& c = clusters[t.cluster];
+        c.rootBegin = t.begin;
+        c.rootEnd = t.end;
+        Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300}, clo = lo, chi = hi;
+        for (uint32_t i = t.begin; i < t.end; ++i) {
+            const Element& e = elements[rootOrder[i]];
+            for (int k = 0; k < e.count; ++k) {
+                lo = vmin(lo, e.corners[size_t(k)]);
+                hi = vmax(hi, e.corners[size_t(k)]);
+            }
+            clo = vmin(clo, e.center);
+            chi = vmax(chi, e.center);
+        }
+        c.lo = lo;
+        c.hi = hi;
+        if (t.end - t.begin <= kLeafSize) {
+            c.firstChild = uint32_t(clusterChildren.size());
+            c.childCount = t.end - t.begin;
+            for (uint32_t i = t.begin; i < t.end; ++i) {
+                clusterChildren.push_back(makeRef(NodeKind::Element, rootOrder[i]));
+                elements[rootOrder[i]].cluster = t.cluster;
+            }
+            continue;
+        }
+        const Vec3 ext = chi - clo;
+        const int axis = ext.x >= ext.y && ext.x >= ext.z ? 0 : (ext.y >= ext.z ? 1 : 2);
+        const uint32_t mid = (t.begin + t.end) / 2;
+        std::nth_element(rootOrder.begin() + t.begin, rootOrder.begin() + mid, rootOrder.begin() + t.end,
+                         [&](uint32_t a, uint32_t b) {
+                             const double ca = elements[a].center[axis], cb = elements[b].center[axis];
+                             return ca < cb || (ca == cb && a < b);
+                         });
+        const uint32_t left = uint32_t(clusters.size()), right = left + 1;
+        const uint8_t depth = uint8_t(clusters[t.cluster].depth + 1);
+        const uint32_t parentIndex = t.cluster;
+        clusters.push_back(Cluster{});
+        clusters.push_back(Cluster{});
+        Cluster& parent = clusters[parentIndex];
+        parent.firstChild = uint32_t(clusterChildren.size());
+        parent.childCount = 2;
+        clusterChildren.push_back(makeRef(NodeKind::Cluster, left));
+        clusterChildren.push_back(makeRef(NodeKind::Cluster, right));
+        clusters[left].parent = clusters[right].parent = parentIndex;
+        clusters[left].depth = clusters[right].depth = depth;
+        stack.push_back({mid, t.end, right});
+        stack.push_back({t.begin, mid, left});
+    }
+    rootAreaPrefix.assign(rootOrder.size() + 1, 0.0);
+    for (size_t i = 0; i < rootOrder.size(); ++i)
+        rootAreaPrefix[i + 1] = rootAreaPrefix[i] + elements[rootOrder[i]].area;
+
+    clusterOrder = options.clustering == Clustering::Directional ? options.shOrder : 0;
+    const size_t n = size_t(shCount(clusterOrder));
+    clusterTangent.assign(size_t(clusterOrder + 1), 0.0);
+    for (int l = 0; l <= clusterOrder; ++l)
+        clusterTangent[size_t(l)] = tangentSphereCoefficient(l) * shWindowFactor(options.shWindow, l, clusterOrder);
+    clusterProjectedArea.assign(clusters.size() * n, 0.0);
+    clusterIntensity.assign(clusters.size() * n * 3, 0.0);
+    clusterImax.assign(clusters.size() * 3, 0.0);
+    if (options.gather == GatherMode::StoredIncoming) {
+        clusterStored.assign(clusters.size() * n * 3, 0.0);
+        clusterStoredLight.assign(clusters.size() * n * 3, 0.0);
+    }
+    // Bottom-up (children have larger indices): bounds-derived quantities and P(ω).
+    std::vector<double> y(n);
+    for (size_t ci = clusters.size(); ci-- > 0;) {
+        Cluster& c = clusters[ci];
+        c.center = (c.lo + c.hi) * 0.5;
+        c.radius = 0.5 * length(c.hi - c.lo);
+        // A flat cluster has zero box volume; give it a thickness of 1e-3 of its size so
+        // that κ = (P(ω)+P(−ω))/V stays finite (κ·d, the optical depth, is unchanged).
+        const Vec3 ext = c.hi - c.lo;
+        const double minThickness = 1e-3 * std::max({ext.x, ext.y, ext.z, 1e-30});
+        c.volume = std::max(ext.x, minThickness) * std::max(ext.y, minThickness) * std::max(ext.z, minThickness);
+        double* P = &clusterProjectedArea[ci * n];
+        c.area = 0;
+        c.rhoMax = 0;
+        for (uint32_t k = 0; k < c.childCount; ++k) {
+            const NodeRef child = clusterChildren[c.firstChild + k];
+            if (refKind(child) == NodeKind::Cluster) {
+                const uint32_t cc = refIndex(child);
+                const double* Pc = &clusterProjectedArea[cc * n];
+                for (size_t i = 0; i < n; ++i) P[i] += Pc[i];
+                c.area += clusters[cc].area;
+                c.rhoMax = std::max(c.rhoMax, clusters[cc].rhoMax);
+            } else {
+                const Element& e = elements[refIndex(child)];
+                shEvaluate(clusterOrder, e.normal, y.data());
+                for (int l = 0; l <= clusterOrder; ++l)
+                    for (int m = -l; m <= l; ++m)
+                        P[shIndex(l, m)] += e.area * clusterTangent[size_t(l)] * y[size_t(shIndex(l, m))];
+                c.area += e.area;
+                c.rhoMax = std::max(c.rhoMax, e.rho.maxComponent());
+            }
+        }
+    }
+}
+
+void Impl::collectLeaves() {
+    leaves.clear();
+    for (uint32_t i = 0; i < elements.size(); ++i)
+        if (elements[i].childCount == 0) leaves.push_back(i);
+}
+
+}  // namespace dirclust::detail

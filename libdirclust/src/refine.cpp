@@ -1,0 +1,146 @@
+// Link refinement (paper 3.2): from one self-link of the root cluster (and one link from
+// each point light), links whose estimated transfer is too large, or whose ends are too
+// close for a point-to-point estimate, are replaced by links to the children of the larger
+// end. Work proceeds in waves: the links of a wave are evaluated in parallel (form factors
+// and visibility rays), then refined in order, so the result does not depend on threads.
+#include <algorithm>
+#include <cmath>
+
+#include <tbb/parallel_for.h>
+
+#include "solver_impl.h"
+
+namespace dirclust::detail {
+
+void Impl::initialLinks() {
+    links.clear();
+    auto add = [&](NodeRef s, NodeRef r) {
+        Link l;
+        l.source = s;
+        l.receiver = r;
+        links.push_back(l);
+    };
+    if (options.clustering == Clustering::None) {
+        // Hierarchical radiosity without clustering: every pair of input faces is linked.
+        for (uint32_t a : roots)
+            for (uint32_t b : roots)
+                if (a != b) add(makeRef(NodeKind::Element, a), makeRef(NodeKind::Element, b));
+        for (uint32_t li = 0; li < lights.size(); ++li)
+            for (uint32_t b : roots) add(makeRef(NodeKind::Light, li), makeRef(NodeKind::Element, b));
+        return;
+    }
+    if (clusters.empty()) return;
+    add(makeRef(NodeKind::Cluster, 0), makeRef(NodeKind::Cluster, 0));
+    for (uint32_t li = 0; li < lights.size(); ++li) add(makeRef(NodeKind::Light, li), makeRef(NodeKind::Cluster, 0));
+}
+
+bool Impl::refinePass(double epsilon, double deadline) {
+    const double threshold = epsilon * std::max(emittedPower, 1e-300);
+    std::vector<Link> wave;
+    wave.swap(links);
+    std::vector<Link> kept;
+    kept.reserve(wave.size());
+    bool refinedAny = false;
+    bool stop = false;
+    while (!wave.empty()) {
+        // Evaluate the new links of this wave in parallel.
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, wave.size(), 64), [&](const tbb::blocked_range<size_t>& range) {
+            for (size_t i = range.begin(); i != range.end(); ++i) {
+                Link& l = wave[i];
+                if (!l.evaluated && l.source != l.receiver) evaluateLink(l);
+            }
+        });
+        std::vector<Link> next;
+        for (Link& l : wave) {
+            const NodeRef s = l.source, r = l.receiver;
+            if (s == r) {
+                // A cluster's self-link is always refined into links between its children.
+                const Cluster& c = clusters[refIndex(s)];
+                for (uint32_t i = 0; i < c.childCount; ++i)
+                    for (uint32_t j = 0; j < c.childCount; ++j) {
+                        const NodeRef a = clusterChildren[c.firstChild + i], b = clusterChildren[c.firstChild + j];
+                        if (a == b && refKind(a) == NodeKind::Element) continue;  // planar: no self-transfer
+                        Link child;
+                        child.source = a;
+                        child.receiver = b;
+                        next.push_back(child);
+                    }
+                refinedAny = true;
+                continue;
+            }
+            if (stop || uint64_t(kept.size() + next.size()) >= options.maxLinks) {
+                stats.memoryLimited |= uint64_t(kept.size() + next.size()) >= options.maxLinks;
+                kept.push_back(l);
+                continue;
+            }
+            const Vec3 w{l.direction[0], l.direction[1], l.direction[2]};
+            const double rho = rhoMax(r);
+            double estimate = 0;
+            if (l.kind == LinkKind::Exact) {
+                const Element& es = elements[refIndex(s)];
+                const Element& er = elements[refIndex(r)];
+                estimate = es.radiosity.maxComponent() * l.transfer * er.area * rho;
+            } else {
+                estimate = intensity(s, w, false).maxComponent() * l.transfer * projectedArea(r, -w) * rho;
+            }
+            bool refine = estimate > threshold;
+            if (!refine && (refKind(s) == NodeKind::Cluster || refKind(r) == NodeKind::Cluster)) {
+                // Too close for a point-to-point estimate: refine if the bound on the transfer
+                // (maximum intensity, minimum distance, whole projected area) is significant.
+                const double d = length(centerOf(r) - centerOf(s));
+                const double rs = radiusOf(s), rr = radiusOf(r);
+                if (d < options.closeness * (rs + rr)) {
+                    const double dmin = std::max(0.0, d - rs - rr);
+                    const double gmax = 1.0 / (dmin * dmin + areaOf(s) * kInvPi);
+                    const double bound = intensityBound(s).maxComponent() * gmax * areaOf(r) * rho;
+                    refine = bound > threshold;
+                }
+            }
+            if (!refine) {
+                kept.push_back(l);
+                continue;
+            }
+            // Subdivide the larger end that can be subdivided.
+            const bool sOk = canSubdivide(s), rOk = canSubdivide(r);
+            if (!sOk && !rOk) {
+                kept.push_back(l);
+                continue;
+            }
+            const bool splitSource = sOk && (!rOk || radiusOf(s) > radiusOf(r));
+            const NodeRef split = splitSource ? s : r;
+            uint32_t first, count;
+            bool isCluster = refKind(split) == NodeKind::Cluster;
+            if (!isCluster) {
+                subdivideElement(refIndex(split));
+                const Element& e = elements[refIndex(split)];
+                if (e.childCount == 0) {
+                    kept.push_back(l);
+                    continue;
+                }
+                first = e.firstChild;
+                count = e.childCount;
+            } else {
+                first = clusters[refIndex(split)].firstChild;
+                count = clusters[refIndex(split)].childCount;
+            }
+            for (uint32_t k = 0; k < count; ++k) {
+                const NodeRef child = isCluster ? clusterChildren[first + k] : makeRef(NodeKind::Element, first + k);
+                Link c;
+                c.source = splitSource ? child : s;
+                c.receiver = splitSource ? r : child;
+                if (c.source == c.receiver && refKind(c.source) == NodeKind::Element) continue;
+                next.push_back(c);
+            }
+            refinedAny = true;
+        }
+        wave.swap(next);
+        if (deadline > 0 && elapsed() > deadline && !stop) {
+            stop = true;
+            stats.budgetExhausted = true;
+        }
+    }
+    links.swap(kept);
+    return refinedAny;
+}
+
+}  // namespace dirclust::detail

@@ -1,0 +1,411 @@
+// The solve driver: build, BF refinement with decreasing ε, gather–push–pull sweeps with
+// an ambient (dominant-mode) extrapolation, energy bookkeeping and the error estimate.
+#include "dirclust/solver.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+
+#include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
+
+#include "dirclust/error.h"
+#include "dirclust/light.h"
+#include "solver_impl.h"
+
+namespace dirclust {
+
+using namespace detail;
+
+Clustering parseClustering(const std::string& name) {
+    if (name == "directional") return Clustering::Directional;
+    if (name == "isotropic") return Clustering::Isotropic;
+    if (name == "none") return Clustering::None;
+    throw Error("clustering = \"" + name + "\" is not one of directional, isotropic, none");
+}
+VisibilityMode parseVisibility(const std::string& name) {
+    if (name == "rays") return VisibilityMode::Rays;
+    if (name == "extinction") return VisibilityMode::Extinction;
+    if (name == "isotropic-extinction") return VisibilityMode::IsotropicExtinction;
+    throw Error("visibility = \"" + name + "\" is not one of rays, extinction, isotropic-extinction");
+}
+GatherMode parseGatherMode(const std::string& name) {
+    if (name == "immediate-push") return GatherMode::ImmediatePush;
+    if (name == "stored") return GatherMode::StoredIncoming;
+    throw Error("gather = \"" + name + "\" is not one of immediate-push, stored");
+}
+std::string toString(Clustering c) {
+    return c == Clustering::Directional ? "directional" : c == Clustering::Isotropic ? "isotropic" : "none";
+}
+std::string toString(VisibilityMode v) {
+    return v == VisibilityMode::Rays ? "rays" : v == VisibilityMode::Extinction ? "extinction" : "isotropic-extinction";
+}
+std::string toString(GatherMode g) { return g == GatherMode::ImmediatePush ? "immediate-push" : "stored"; }
+
+void SolverOptions::validate() const {
+    auto bad = [](const std::string& field, const std::string& value, const std::string& why) {
+        throw Error("solver option " + field + " = " + value + " " + why);
+    };
+    if (shOrder < 0 || shOrder > kMaxShOrder) bad("sh_order", std::to_string(shOrder), "is outside 0..16");
+    if (!(epsilon > 0) || !std::isfinite(epsilon)) bad("epsilon", std::to_string(epsilon), "must be a positive number");
+    if (rays < 1 || rays > 1024) bad("rays", std::to_string(rays), "is outside 1..1024");
+    if (!(timeBudgetSeconds >= 0) || !std::isfinite(timeBudgetSeconds))
+        bad("time_budget", std::to_string(timeBudgetSeconds), "must be >= 0");
+    if (threads < 0 || threads > 1024) bad("threads", std::to_string(threads), "is outside 0..1024");
+    if (!(minElementAreaFraction > 0 && minElementAreaFraction < 1))
+        bad("min_element_area", std::to_string(minElementAreaFraction), "is outside (0,1)");
+    if (maxIterations < 1) bad("max_iterations", std::to_string(maxIterations), "must be >= 1");
+    if (!(tolerance > 0)) bad("tolerance", std::to_string(tolerance), "must be > 0");
+}
+
+double Impl::elapsed() const {
+    using namespace std::chrono;
+    return duration<double>(steady_clock::now().time_since_epoch()).count() - start;
+}
+
+namespace {
+
+double now() {
+    using namespace std::chrono;
+    return duration<double>(steady_clock::now().time_since_epoch()).count();
+}
+
+/// Probes whether a root element sees a closed environment: all of a set of stratified,
+/// cosine-distributed rays from points on it hit a surface.
+bool seesClosedEnvironment(const Impl& impl, const Element& e, int probes, uint64_t seed) {
+    uint64_t state = seed;
+    auto uniform = [&] {
+        uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+        z ^= z >> 31;
+        return double(z >> 11) * (1.0 / 9007199254740992.0);
+    };
+    Vec3 t, b;
+    orthonormalBasis(e.normal, t, b);
+    const int side = std::max(1, int(std::sqrt(double(probes))));
+    for (int k = 0; k < probes; ++k) {
+        const double u1 = ((k % side) + uniform()) / side, u2 = (((k / side) % side) + uniform()) / side;
+        Vec3 p;
+        if (e.count == 4) {
+            const Vec3 a = e.corners[0] + (e.corners[1] - e.corners[0]) * uniform();
+            const Vec3 c = e.corners[3] + (e.corners[2] - e.corners[3]) * uniform();
+            p = a + (c - a) * uniform();
+        } else {
+            const double s = std::sqrt(uniform()), v = uniform();
+            p = e.corners[0] * (1 - s) + e.corners[1] * (s * (1 - v)) + e.corners[2] * (s * v);
+        }
+        const double r = std::sqrt(u1), phi = 2 * kPi * u2;
+        const Vec3 d = t * (r * std::cos(phi)) + b * (r * std::sin(phi)) + e.normal * std::sqrt(std::max(0.0, 1 - u1));
+        const Vec3 origin = p + e.normal * (1e-6 * impl.sceneDiagonal);
+        if (!impl.visibility->intersect(origin, d, 1e30, nullptr)) return false;
+    }
+    return true;
+}
+
+}  // namespace
+
+Solver::Solver(const Scene& scene, const SolverOptions& options)
+    : m_impl(std::make_unique<Impl>(scene, options)) {
+    options.validate();
+}
+
+Solver::~Solver() = default;
+
+const SolverStats& Solver::stats() const { return m_impl->stats; }
+
+void Solver::solve(const ProgressCallback& progress) {
+    Impl& d = *m_impl;
+    const SolverOptions& opt = d.options;
+    std::unique_ptr<tbb::global_control> threadLimit;
+    if (opt.threads > 0)
+        threadLimit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, size_t(opt.threads));
+    d.start = now();
+    auto report = [&](const std::string& stage, double f) {
+        if (progress && !progress(stage, std::min(1.0, std::max(0.0, f)))) {
+            d.stats.stopReason = "cancelled";
+            return false;
+        }
+        return true;
+    };
+    const double budget = opt.timeBudgetSeconds;
+
+    // --- build
+    d.buildElements();
+    d.buildClusters();
+    d.lights = d.scene.lights;
+    d.lightPower.clear();
+    d.emittedPower = 0;
+    Rgb emitted;
+    for (uint32_t r : d.roots) emitted += d.elements[r].emitted * d.elements[r].area;
+    for (const Light& l : d.lights) {
+        const Rgb p = lightPower(l);
+        d.lightPower.push_back(p.maxComponent());
+        emitted += p;
+    }
+    d.emittedPower = emitted.maxComponent();
+    d.visibility = std::make_unique<Visibility>(d.scene);
+    if (opt.closureNormalisation) {
+        tbb::parallel_for(size_t(0), d.roots.size(), [&](size_t i) {
+            Element& e = d.elements[d.roots[i]];
+            e.closed = seesClosedEnvironment(d, e, opt.closureProbes, opt.seed * 7919 + i);
+        });
+    }
+    d.pullClusters(false);
+    d.stats.timeBuild = d.elapsed();
+    if (!report("build", 1)) return;
+
+    const double refineDeadline = budget > 0 ? 0.6 * budget : 0;
+    d.initialLinks();
+    double eps = opt.epsilon * std::max(1.0, opt.epsilonStartFactor);
+    std::vector<Rgb> previous;
+    int iterations = 0;
+    double residual = 1, lambda = 0, iterationError = 1;
+    bool stopAll = false;
+    double refineTime = 0, solveTime = 0;
+    const double maxLinksByMemory = opt.maxMemoryBytes > 0 ? double(opt.maxMemoryBytes) / 200.0 : 1e300;
+    d.options.maxLinks = uint64_t(std::min<double>(double(opt.maxLinks), maxLinksByMemory));
+
+    for (int pass = 0; !stopAll; ++pass) {
+        const double t0 = d.elapsed();
+        const bool refined = d.refinePass(eps, refineDeadline);
+        if (d.stats.memoryLimited) d.stats.stopReason = "memory limit";
+        d.collectLeaves();
+        d.sortLinks();
+        d.computeClosure();
+        d.stats.refinementPasses = pass + 1;
+        refineTime += d.elapsed() - t0;
+        const bool finalPass = (eps <= opt.epsilon && !refined) || d.stats.budgetExhausted || d.stats.memoryLimited;
+        // Sweeps: a few per intermediate pass (enough to inform the next refinement), to
+        // convergence on the final one.
+        const double t1 = d.elapsed();
+        const int sweeps = finalPass ? opt.maxIterations : 4;
+        std::vector<double> prevChange(3, 0.0), prevLambda(3, 0.0);
+        int stableCount = 0;
+        for (int sweep = 0; sweep < sweeps; ++sweep) {
+            previous.resize(d.leaves.size());
+            for (size_t k = 0; k < d.leaves.size(); ++k) previous[k] = d.elements[d.leaves[k]].radiosity;
+            d.gather(false);
+            d.pushPull(false);
+            ++iterations;
+            std::array<double, 3> change{0, 0, 0}, total{0, 0, 0};
+            for (size_t k = 0; k < d.leaves.size(); ++k) {
+                const Element& e = d.elements[d.leaves[k]];
+                for (int ch = 0; ch < 3; ++ch) {
+                    change[size_t(ch)] += std::abs(e.radiosity[ch] - previous[k][ch]) * e.area;
+                    total[size_t(ch)] += std::abs(e.radiosity[ch]) * e.area;
+                }
+            }
+            const double totalAll = total[0] + total[1] + total[2];
+            residual = totalAll > 0 ? (change[0] + change[1] + change[2]) / totalAll : 0;
+            // Ambient extrapolation: once successive changes shrink at a steady ratio λ (the
+            // dominant eigenvalue of the transfer operator), the remaining change is
+            // λ/(1−λ) times the last one; add it.
+            std::array<double, 3> lam{0, 0, 0};
+            bool stable = sweep > 0;
+            for (int ch = 0; ch < 3; ++ch) {
+                lam[size_t(ch)] = prevChange[size_t(ch)] > 0 ? change[size_t(ch)] / prevChange[size_t(ch)] : 0;
+                if (change[size_t(ch)] > 1e-14 * std::max(total[size_t(ch)], 1e-300))
+                    stable = stable && lam[size_t(ch)] > 0 && lam[size_t(ch)] < 0.9999 &&
+                             std::abs(lam[size_t(ch)] - prevLambda[size_t(ch)]) < 0.01 * lam[size_t(ch)];
+            }
+            lambda = std::max({lam[0], lam[1], lam[2]});
+            stableCount = stable ? stableCount + 1 : 0;
+            iterationError = residual * (lambda > 0 && lambda < 1 ? lambda / (1 - lambda) : 1.0);
+            if (stableCount >= 1 && lambda > 0.3) {
+                for (size_t k = 0; k < d.leaves.size(); ++k) {
+                    Element& e = d.elements[d.leaves[k]];
+                    for (int ch = 0; ch < 3; ++ch) {
+                        const double l = lam[size_t(ch)];
+                        if (!(l > 0 && l < 0.9999)) continue;
+                        const double delta = e.radiosity[ch] - previous[k][ch];
+                        e.radiosity[ch] = std::max(e.emitted[ch], e.radiosity[ch] + l / (1 - l) * delta);
+                    }
+                }
+                // Re-pull so clusters radiate the extrapolated solution.
+                for (size_t i = d.elements.size(); i-- > 0;) {
+                    Element& e = d.elements[i];
+                    if (e.childCount == 0) continue;
+                    Rgb b;
+                    double area = 0;
+                    for (uint32_t c = 0; c < e.childCount; ++c) {
+                        b += d.elements[e.firstChild + c].radiosity * d.elements[e.firstChild + c].area;
+                        area += d.elements[e.firstChild + c].area;
+                    }
+                    e.radiosity = area > 0 ? b / area : e.emitted;
+                }
+                d.pullClusters(false);
+                stableCount = -1;  // wait for two fresh ratios before extrapolating again
+            }
+            for (int ch = 0; ch < 3; ++ch) {
+                prevLambda[size_t(ch)] = lam[size_t(ch)];
+                prevChange[size_t(ch)] = change[size_t(ch)];
+            }
+            const double frac = finalPass ? std::min(1.0, std::log(std::max(iterationError, 1e-300)) / std::log(opt.tolerance)) : 0.0;
+            if (!report(finalPass ? "solve" : "refine", finalPass ? frac : std::min(0.99, opt.epsilon / eps))) {
+                stopAll = true;
+                break;
+            }
+            if (iterationError < opt.tolerance && sweep > 0) {
+                d.stats.converged = finalPass;
+                break;
+            }
+            if (budget > 0 && d.elapsed() > budget) {
+                d.stats.budgetExhausted = true;
+                stopAll = true;
+                break;
+            }
+        }
+        solveTime += d.elapsed() - t1;
+        if (finalPass) break;
+        eps = std::max(opt.epsilon, eps * 0.5);
+    }
+    if (d.stats.budgetExhausted && d.stats.stopReason.empty()) d.stats.stopReason = "time budget";
+    if (d.stats.stopReason.empty()) d.stats.stopReason = d.stats.converged ? "converged" : "iteration limit";
+
+    // --- statistics, energy, error estimate
+    SolverStats& s = d.stats;
+    s.iterations = iterations;
+    s.residual = residual;
+    s.timeRefine = refineTime;
+    s.timeSolve = solveTime;
+    s.clusters = d.clusters.size();
+    s.elements = d.elements.size();
+    s.leafElements = d.leaves.size();
+    s.rays = d.visibility->raysCast();
+    Rgb received, absorbed, outgoing;
+    for (uint32_t li : d.leaves) {
+        const Element& e = d.elements[li];
+        received += e.irradiance * e.area;
+        absorbed += (Rgb(1.0) - e.rho) * e.irradiance * e.area;
+        outgoing += e.radiosity * e.area;
+    }
+    Rgb lightOut;
+    for (const Light& l : d.lights) lightOut += lightPower(l);
+    outgoing += lightOut;
+    s.emitted = emitted.sum();
+    s.absorbed = absorbed.sum();
+    s.escaped = (outgoing - received).sum();
+    s.balanceRel = s.emitted > 0 ? std::abs(s.emitted - s.absorbed - s.escaped) / s.emitted : 0;
+    double linkError = 0;
+    for (const Link& l : d.links) {
+        if (l.source == l.receiver) continue;
+        const Vec3 w{l.direction[0], l.direction[1], l.direction[2]};
+        double power;
+        if (l.kind == LinkKind::Exact)
+            power = d.elements[refIndex(l.source)].radiosity.sum() * l.transfer * d.elements[refIndex(l.receiver)].area;
+        else
+            power = d.intensity(l.source, w, false).sum() * l.transfer * d.projectedArea(l.receiver, -w);
+        linkError += power * l.spread;
+    }
+    const double receivedAll = received.sum();
+    s.errorEstimate = (receivedAll > 0 ? linkError / receivedAll : 0) + iterationError;
+    const size_t n = size_t(shCount(d.clusterOrder));
+    s.bytesShClusters = (d.clusterProjectedArea.capacity() + d.clusterIntensity.capacity() + d.clusterStored.capacity() +
+                         d.clusterStoredLight.capacity()) * sizeof(double);
+    (void)n;
+    s.bytesShElements = 0;
+    s.bytesSh = s.bytesShClusters + s.bytesShElements;
+    s.bytesTransmittance = 0;
+    s.bytesSolver = d.elements.capacity() * sizeof(Element) + d.clusters.capacity() * sizeof(Cluster) +
+                    d.links.capacity() * sizeof(Link) + d.impulse.capacity() * sizeof(std::array<double, 3>) +
+                    (d.linkBegin.capacity() + d.receivers.capacity() + d.clusterLinkBegin.capacity() +
+                     d.leaves.capacity() + d.roots.capacity() + d.rootOrder.capacity()) * sizeof(uint32_t) +
+                    d.rootAreaPrefix.capacity() * sizeof(double) + d.clusterImax.capacity() * sizeof(double) + s.bytesSh;
+    report("solve", 1);
+}
+
+Solution Solver::solution() const {
+    const Impl& d = *m_impl;
+    Solution out;
+    std::vector<uint32_t> order = d.leaves;
+    std::sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) {
+        const Element& ea = d.elements[a];
+        const Element& eb = d.elements[b];
+        if (ea.object != eb.object) return ea.object < eb.object;
+        if (ea.face != eb.face) return ea.face < eb.face;
+        if (ea.back != eb.back) return eb.back;
+        return a < b;
+    });
+    out.faceElementBegin.resize(d.scene.objects.size());
+    out.polygonRadiosity.resize(d.scene.objects.size());
+    out.polygonArea.resize(d.scene.objects.size());
+    for (size_t o = 0; o < d.scene.objects.size(); ++o) {
+        out.faceElementBegin[o].assign(d.scene.objects[o].faces.size() + 1, 0);
+        out.polygonRadiosity[o].assign(d.scene.objects[o].polygonCount, Rgb());
+        out.polygonArea[o].assign(d.scene.objects[o].polygonCount, 0.0);
+    }
+    out.elements.reserve(order.size());
+    out.incidentSh1.reserve(order.size());
+    for (uint32_t li : order) {
+        const Element& e = d.elements[li];
+        SolutionElement se;
+        se.object = e.object;
+        se.face = e.face;
+        se.count = e.count;
+        se.corners = e.corners;
+        se.param = e.param;
+        se.normal = e.normal;
+        se.area = e.area;
+        se.radiosity = e.radiosity;
+        se.irradiance = e.irradiance;
+        out.elements.push_back(se);
+        const Face& f = d.scene.objects[e.object].faces[e.face];
+        out.polygonRadiosity[e.object][f.polygon] += e.radiosity * e.area;
+        out.polygonArea[e.object][f.polygon] += e.area;
+        // L1 SH of the incident radiance. The solver's irradiance is known in total, not
+        // per direction at surfaces, so the directional part comes from the links into the
+        // element's ancestors (each link is an impulse from the direction of its source).
+        std::array<Rgb, 4> sh{};
+        double y[4];
+        auto addImpulse = [&](const Rgb& perp, const Vec3& towardSource) {
+            shEvaluate(1, towardSource, y);
+            for (int i = 0; i < 4; ++i) sh[size_t(i)] += perp * y[i];
+        };
+        uint32_t root = li;
+        for (uint32_t a = li; a != kNone; a = d.elements[a].parent) {
+            root = a;
+            const NodeRef ref = makeRef(NodeKind::Element, a);
+            auto it = std::lower_bound(d.receivers.begin(), d.receivers.end(), ref);
+            if (it == d.receivers.end() || *it != ref) continue;
+            const size_t row = size_t(it - d.receivers.begin());
+            for (uint32_t k = d.linkBegin[row]; k < d.linkBegin[row + 1]; ++k) {
+                const Link& l = d.links[k];
+                const Vec3 w{l.direction[0], l.direction[1], l.direction[2]};
+                const double c = std::max(0.05, -dot(e.normal, w));
+                Rgb irr = l.kind == LinkKind::Exact ? d.elements[refIndex(l.source)].radiosity * double(l.transfer)
+                                                    : d.intensity(l.source, w, false) * double(l.transfer) * std::max(0.0, -dot(e.normal, w));
+                addImpulse(irr / c, -w);
+            }
+        }
+        const uint32_t lc = d.elements[root].cluster;
+        if (d.options.gather == GatherMode::ImmediatePush)
+            for (uint32_t c = lc; c != kNone; c = d.clusters[c].parent)
+                for (uint32_t k = d.clusterLinkBegin[c]; k < d.clusterLinkBegin[c + 1]; ++k) {
+                    const Link& l = d.links[k];
+                    const Vec3 w{l.direction[0], l.direction[1], l.direction[2]};
+                    if (-dot(e.normal, w) <= 0) continue;
+                    addImpulse(Rgb(d.impulse[k][0], d.impulse[k][1], d.impulse[k][2]), -w);
+                }
+        out.incidentSh1.push_back(sh);
+    }
+    // faceElementBegin: cumulative counts per (object, face).
+    std::vector<std::vector<uint32_t>> counts(d.scene.objects.size());
+    for (size_t o = 0; o < d.scene.objects.size(); ++o) counts[o].assign(d.scene.objects[o].faces.size(), 0);
+    for (const SolutionElement& se : out.elements) ++counts[se.object][se.face];
+    uint32_t acc = 0;
+    for (size_t o = 0; o < d.scene.objects.size(); ++o) {
+        for (size_t f = 0; f < counts[o].size(); ++f) {
+            out.faceElementBegin[o][f] = acc;
+            acc += counts[o][f];
+        }
+        out.faceElementBegin[o][counts[o].size()] = acc;
+    }
+    for (size_t o = 0; o < d.scene.objects.size(); ++o)
+        for (size_t p = 0; p < out.polygonRadiosity[o].size(); ++p)
+            if (out.polygonArea[o][p] > 0) out.polygonRadiosity[o][p] = out.polygonRadiosity[o][p] / out.polygonArea[o][p];
+    return out;
+}
+
+}  // namespace dirclust

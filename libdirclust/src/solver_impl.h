@@ -1,0 +1,132 @@
+// Internal data of the solver: the element trees, the cluster tree, links, and the SH pools.
+// Indices, not pointers; SH coefficients in contiguous arrays.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "dirclust/solver.h"
+#include "dirclust/visibility.h"
+
+namespace dirclust::detail {
+
+/// A node reference: 2 kind bits and a 30-bit index.
+using NodeRef = uint32_t;
+enum class NodeKind : uint32_t { Element = 0, Cluster = 1, Light = 2 };
+constexpr uint32_t kNone = 0xFFFFFFFFu;
+inline NodeRef makeRef(NodeKind kind, uint32_t index) { return (uint32_t(kind) << 30) | index; }
+inline NodeKind refKind(NodeRef r) { return NodeKind(r >> 30); }
+inline uint32_t refIndex(NodeRef r) { return r & 0x3FFFFFFFu; }
+
+struct Element {
+    std::array<Vec3, 4> corners{};
+    std::array<Vec2, 4> param{};
+    Vec3 center, normal;
+    double area = 0, radius = 0;
+    uint32_t object = 0, face = 0, material = 0;
+    uint32_t parent = kNone, firstChild = kNone;
+    uint32_t cluster = kNone;  ///< leaf cluster holding this element's root
+    uint32_t level = 0, levelFace = 0;  ///< explicit hierarchy position (subdivision surfaces)
+    uint8_t count = 3, childCount = 0, depth = 0;
+    bool back = false;  ///< back side of a two-sided face
+    Rgb rho, emitted;   ///< reflectance, emitted radiosity Be = π Le
+    Rgb radiosity;      ///< B
+    Rgb gatheredSurface, gatheredLight;  ///< irradiance gathered at this level this sweep
+    Rgb irradiance;     ///< total irradiance after push (leaves)
+    float closure = 1;  ///< normalisation factor of the surface part of the irradiance
+    bool closed = false;
+};
+
+struct Cluster {
+    Vec3 lo, hi, center;
+    double radius = 0, volume = 0, area = 0;
+    double rhoMax = 0;
+    uint32_t parent = kNone;
+    uint32_t firstChild = 0, childCount = 0;  ///< into Impl::clusterChildren
+    uint32_t rootBegin = 0, rootEnd = 0;      ///< range of Impl::rootOrder
+    uint8_t depth = 0;
+};
+
+enum class LinkKind : uint8_t { Exact, Intensity };
+
+struct Link {
+    NodeRef source = 0, receiver = 0;
+    float transfer = 0;          ///< Exact: form factor F (E = F·B); Intensity: G (E⊥ = I·G)
+    std::array<float, 3> direction{};  ///< unit, source → receiver
+    float spread = 0;            ///< relative spread of the kernel over sample pairs
+    LinkKind kind = LinkKind::Intensity;
+    bool evaluated = false;
+};
+
+struct Impl {
+    const Scene& scene;
+    SolverOptions options;
+    SolverStats stats;
+    std::unique_ptr<Visibility> visibility;
+
+    std::vector<Element> elements;
+    std::vector<uint32_t> roots;      ///< root element indices in object/face order
+    std::vector<uint32_t> rootOrder;  ///< root element indices in cluster-tree order
+    std::vector<double> rootAreaPrefix;  ///< prefix sums of area over rootOrder
+    std::vector<Cluster> clusters;
+    std::vector<NodeRef> clusterChildren;
+    std::vector<Light> lights;
+    std::vector<double> lightPower;
+
+    int clusterOrder = 0;      ///< SH order of cluster distributions
+    std::vector<double> clusterProjectedArea;  ///< shCount(clusterOrder) per cluster
+    std::vector<double> clusterIntensity;      ///< 3 × shCount per cluster (channel-major)
+    std::vector<double> clusterImax;           ///< 3 per cluster: bound on I
+    std::vector<double> clusterStored;         ///< StoredIncoming: 3 × shCount per cluster (surface)
+    std::vector<double> clusterStoredLight;    ///< StoredIncoming: from point lights
+    std::vector<double> clusterTangent;        ///< Â_l w_l per band
+
+    std::vector<Link> links;
+    std::vector<uint32_t> linkBegin;  ///< CSR over receivers after sortLinks()
+    std::vector<NodeRef> receivers;   ///< receiver of each CSR row
+    std::vector<std::array<double, 3>> impulse;  ///< E⊥ per link (immediate push)
+    std::vector<uint32_t> clusterLinkBegin;  ///< per cluster: its links in `links`
+    std::vector<uint32_t> elementLinkBegin;
+    std::vector<uint32_t> leaves;
+
+    double totalArea = 0, sceneDiagonal = 0, minElementArea = 0;
+    double emittedPower = 0;
+    double start = 0;
+
+    Impl(const Scene& s, const SolverOptions& o) : scene(s), options(o) {}
+
+    // hierarchy.cpp
+    void buildElements();
+    void buildClusters();
+    bool canSubdivide(NodeRef r) const;
+    void subdivideElement(uint32_t e);
+    double radiusOf(NodeRef r) const;
+    Vec3 centerOf(NodeRef r) const;
+    double areaOf(NodeRef r) const;
+    Vec3 samplePoint(NodeRef r, double u1, double u2, double u3) const;
+    void collectLeaves();
+
+    // transfer.cpp
+    Rgb intensity(NodeRef r, const Vec3& w, bool unit) const;
+    double projectedArea(NodeRef r, const Vec3& w) const;
+    Rgb intensityBound(NodeRef r) const;
+    double rhoMax(NodeRef r) const;
+    void evaluateLink(Link& link) const;
+    double transmittance(const Vec3& a, const Vec3& b, NodeRef s, NodeRef r) const;
+
+    // refine.cpp
+    void initialLinks();
+    bool refinePass(double epsilon, double deadline);
+
+    // gather.cpp
+    void sortLinks();
+    void gather(bool unit);
+    void pushPull(bool unit);
+    void pullClusters(bool unit);
+    void computeClosure();
+    double elapsed() const;
+};
+
+}  // namespace dirclust::detail

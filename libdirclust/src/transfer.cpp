@@ -1,0 +1,271 @@
+// Transfer between two objects (surface elements, clusters, point lights): radiant
+// intensity, projected area, the link's form factor and its visibility.
+#include <algorithm>
+#include <cmath>
+
+#include "dirclust/form_factor.h"
+#include "dirclust/light.h"
+#include "solver_impl.h"
+
+namespace dirclust::detail {
+
+namespace {
+
+/// SplitMix64: a counter-based generator, so each link's random numbers depend only on
+/// the link's identity and the seed (not on thread scheduling).
+struct Rng {
+    uint64_t state;
+    explicit Rng(uint64_t seed) : state(seed) {}
+    uint64_t next() {
+        uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+        return z ^ (z >> 31);
+    }
+    double uniform() { return double(next() >> 11) * (1.0 / 9007199254740992.0); }
+};
+
+uint64_t hashLink(uint64_t seed, NodeRef s, NodeRef r) {
+    Rng rng(seed ^ (uint64_t(s) << 32 | r));
+    rng.next();
+    return rng.next();
+}
+
+}  // namespace
+
+Rgb Impl::intensity(NodeRef r, const Vec3& w, bool unit) const {
+    switch (refKind(r)) {
+        case NodeKind::Light: return unit ? Rgb() : lightIntensity(lights[refIndex(r)], w);
+        case NodeKind::Element: {
+            const Element& e = elements[refIndex(r)];
+            const double cosine = dot(e.normal, w);
+            if (cosine <= 0) return Rgb();
+            const double g = e.area * kInvPi * cosine;
+            return unit ? Rgb(g) : e.radiosity * g;
+        }
+        case NodeKind::Cluster: {
+            const size_t n = size_t(shCount(clusterOrder));
+            double y[shCount(kMaxShOrder)];
+            shEvaluate(clusterOrder, w, y);
+            const uint32_t c = refIndex(r);
+            if (unit) {
+                const double* P = &clusterProjectedArea[c * n];
+                double s = 0;
+                for (size_t i = 0; i < n; ++i) s += P[i] * y[i];
+                return Rgb(std::max(0.0, s) * kInvPi);
+            }
+            Rgb out;
+            for (int ch = 0; ch < 3; ++ch) {
+                const double* I = &clusterIntensity[(c * 3 + size_t(ch)) * n];
+                double s = 0;
+                for (size_t i = 0; i < n; ++i) s += I[i] * y[i];
+                out[ch] = std::max(0.0, s);  // SH ringing must never send negative energy
+            }
+            return out;
+        }
+    }
+    return {};
+}
+
+double Impl::projectedArea(NodeRef r, const Vec3& w) const {
+    switch (refKind(r)) {
+        case NodeKind::Light: return 0;
+        case NodeKind::Element: {
+            const Element& e = elements[refIndex(r)];
+            return e.area * std::max(0.0, dot(e.normal, w));
+        }
+        case NodeKind::Cluster: {
+            const size_t n = size_t(shCount(clusterOrder));
+            double y[shCount(kMaxShOrder)];
+            shEvaluate(clusterOrder, w, y);
+            const double* P = &clusterProjectedArea[refIndex(r) * n];
+            double s = 0;
+            for (size_t i = 0; i < n; ++i) s += P[i] * y[i];
+            return std::max(0.0, s);
+        }
+    }
+    return 0;
+}
+
+Rgb Impl::intensityBound(NodeRef r) const {
+    switch (refKind(r)) {
+        case NodeKind::Light: {
+            const Light& l = lights[refIndex(r)];
+            return l.type == LightType::ShDistribution ? Rgb(lightPower[refIndex(r)]) : l.intensity;
+        }
+        case NodeKind::Element: {
+            const Element& e = elements[refIndex(r)];
+            return e.radiosity * (e.area * kInvPi);
+        }
+        case NodeKind::Cluster: {
+            const double* m = &clusterImax[size_t(refIndex(r)) * 3];
+            return {m[0], m[1], m[2]};
+        }
+    }
+    return {};
+}
+
+double Impl::rhoMax(NodeRef r) const {
+    switch (refKind(r)) {
+        case NodeKind::Element: return elements[refIndex(r)].rho.maxComponent();
+        case NodeKind::Cluster: return clusters[refIndex(r)].rhoMax;
+        case NodeKind::Light: return 0;
+    }
+    return 0;
+}
+
+double Impl::transmittance(const Vec3& a, const Vec3& b, NodeRef s, NodeRef r) const {
+    // Volume analogy (paper 2.4): the segment crosses clusters that act as absorbing media
+    // with extinction κ(ω) = (P(ω)+P(−ω))/V (directional) or its spherical mean. Clusters
+    // that contain an end of the segment are opened up; the rest are used as volumes once
+    // they are small against the segment (or are leaves).
+    const Vec3 d = b - a;
+    const double len = length(d);
+    if (!(len > 0) || clusters.empty()) return 1;
+    const Vec3 w = d / len;
+    auto ancestorOf = [&](uint32_t c, NodeRef x) {
+        uint32_t k = kNone;
+        if (refKind(x) == NodeKind::Cluster) k = refIndex(x);
+        else if (refKind(x) == NodeKind::Element) {
+            uint32_t e = refIndex(x);
+            while (elements[e].parent != kNone) e = elements[e].parent;
+            k = elements[e].cluster;
+        } else return false;
+        for (; k != kNone; k = clusters[k].parent)
+            if (k == c) return true;
+        return false;
+    };
+    auto isOrInside = [&](uint32_t c, NodeRef x) {
+        if (refKind(x) != NodeKind::Cluster) return false;
+        for (uint32_t k = c; k != kNone; k = clusters[k].parent)
+            if (k == refIndex(x)) return true;
+        return false;
+    };
+    const size_t n = size_t(shCount(clusterOrder));
+    double y[shCount(kMaxShOrder)];
+    shEvaluate(clusterOrder, w, y);
+    double opticalDepth = 0;
+    std::vector<uint32_t> stack{0};
+    while (!stack.empty()) {
+        const uint32_t ci = stack.back();
+        stack.pop_back();
+        const Cluster& c = clusters[ci];
+        if (isOrInside(ci, s) || isOrInside(ci, r)) continue;
+        // Slab test of the segment against the box.
+        double t0 = 0, t1 = len;
+        for (int axis = 0; axis < 3 && t0 <= t1; ++axis) {
+            const double o = a[axis], dir = w[axis];
+            if (std::abs(dir) < 1e-300) {
+                if (o < c.lo[axis] || o > c.hi[axis]) t1 = -1;
+                continue;
+            }
+            double ta = (c.lo[axis] - o) / dir, tb = (c.hi[axis] - o) / dir;
+            if (ta > tb) std::swap(ta, tb);
+            t0 = std::max(t0, ta);
+            t1 = std::min(t1, tb);
+        }
+        if (t1 <= t0) continue;
+        const bool holdsEnd = ancestorOf(ci, s) || ancestorOf(ci, r);
+        const bool small = c.radius < 0.25 * len;
+        bool hasClusterChildren = false;
+        for (uint32_t k = 0; k < c.childCount; ++k)
+            hasClusterChildren |= refKind(clusterChildren[c.firstChild + k]) == NodeKind::Cluster;
+        if ((holdsEnd || !small) && hasClusterChildren) {
+            for (uint32_t k = 0; k < c.childCount; ++k) {
+                const NodeRef child = clusterChildren[c.firstChild + k];
+                if (refKind(child) == NodeKind::Cluster) stack.push_back(refIndex(child));
+            }
+            continue;
+        }
+        if (holdsEnd) continue;  // a leaf cluster holding an end: its own surfaces are not in the way
+        const double* P = &clusterProjectedArea[size_t(ci) * n];
+        double blocking;
+        if (options.visibility == VisibilityMode::IsotropicExtinction || clusterOrder == 0) {
+            // mean over directions of P(ω)+P(−ω) is 2·(mean of P) = 2·P_00·Y_00
+            blocking = 2 * P[0] / std::sqrt(4 * kPi);
+        } else {
+            // P(ω)+P(−ω) keeps the even bands, doubled.
+            blocking = 0;
+            for (int l = 0; l <= clusterOrder; l += 2)
+                for (int m = -l; m <= l; ++m) blocking += 2 * P[shIndex(l, m)] * y[shIndex(l, m)];
+            blocking = std::max(0.0, blocking);
+        }
+        opticalDepth += blocking / c.volume * (t1 - t0);
+    }
+    return std::exp(-opticalDepth);
+}
+
+void Impl::evaluateLink(Link& link) const {
+    const NodeRef s = link.source, r = link.receiver;
+    const Vec3 cs = centerOf(s), cr = centerOf(r);
+    const Vec3 dir = normalize(cr - cs);
+    link.direction = {float(dir.x), float(dir.y), float(dir.z)};
+    const bool exact = refKind(s) == NodeKind::Element && refKind(r) == NodeKind::Element &&
+                       !scene.materials[elements[refIndex(s)].material].isGlossy();
+    link.kind = exact ? LinkKind::Exact : LinkKind::Intensity;
+    const int n = options.rays;
+    Rng rng(hashLink(options.seed, s, r));
+    const int strata = std::max(1, int(std::lround(std::sqrt(double(n)))));
+    const double sourceArea = refKind(s) == NodeKind::Light ? 0.0 : areaOf(s);
+    const double scale = sceneDiagonal;
+    Segment segments[64];
+    double kernel[64];
+    double sum = 0, kmin = 1e300, kmax = 0;
+    int blockedCount = 0;
+    for (int base = 0; base < n; base += 64) {
+        const int batch = std::min(64, n - base);
+        for (int j = 0; j < batch; ++j) {
+            const int k = base + j;
+            // Receiver points at stratum centres (a midpoint rule without noise), source
+            // points jittered within strata.
+            const double su = ((k % strata) + 0.5) / strata, sv = (((k / strata) % strata) + 0.5) / strata;
+            const double ju = ((k % strata) + rng.uniform()) / strata;
+            const double jv = (((k / strata) % strata) + rng.uniform()) / strata;
+            const Vec3 x = samplePoint(r, su, sv, (k + 0.5) / n);
+            const Vec3 y = samplePoint(s, ju, jv, rng.uniform());
+            if (exact) {
+                const Element& es = elements[refIndex(s)];
+                const Element& er = elements[refIndex(r)];
+                kernel[j] = pointToPolygonFormFactor(x, er.normal, es.corners.data(), es.count);
+            } else {
+                // Point-to-point factor 1/r², bounded as r → 0 by the disk form
+                // 1/(r² + A_s/π) so close objects can never gain energy.
+                kernel[j] = 1.0 / (lengthSquared(x - y) + sourceArea * kInvPi);
+            }
+            Segment& seg = segments[j];
+            seg.origin = y;
+            seg.direction = x - y;
+            const double len = length(seg.direction);
+            // Offsets relative to the segment and the scene keep the test scale-invariant.
+            const double eps = std::min(1e-4, 1e-6 * scale / std::max(len, 1e-300));
+            seg.tNear = float(eps);
+            seg.tFar = float(1 - eps);
+        }
+        uint8_t blocked[64];
+        if (options.visibility == VisibilityMode::Rays) {
+            visibility->occluded(segments, size_t(batch), blocked);
+            for (int j = 0; j < batch; ++j) {
+                const double v = blocked[j] ? 0.0 : 1.0;
+                blockedCount += blocked[j];
+                kmin = std::min(kmin, kernel[j]);
+                kmax = std::max(kmax, kernel[j]);
+                sum += kernel[j] * v;
+            }
+        } else {
+            for (int j = 0; j < batch; ++j) {
+                const double tau = transmittance(segments[j].origin, segments[j].origin + segments[j].direction, s, r);
+                kmin = std::min(kmin, kernel[j]);
+                kmax = std::max(kmax, kernel[j]);
+                sum += kernel[j] * tau;
+            }
+        }
+    }
+    const double mean = sum / n;
+    link.transfer = float(mean);
+    double spread = kmax > 0 ? (kmax - kmin) / (kmax + kmin) : 0;
+    if (blockedCount > 0 && blockedCount < n) spread += 0.5;  // partial visibility
+    link.spread = float(std::min(1.0, spread));
+    link.evaluated = true;
+}
+
+}  // namespace dirclust::detail

@@ -1,0 +1,115 @@
+#include "dirclust/visibility.h"
+
+#include <embree3/rtcore.h>
+
+#include <atomic>
+#include <string>
+
+#include "dirclust/error.h"
+
+namespace dirclust {
+
+struct Visibility::Impl {
+    RTCDevice device = nullptr;
+    RTCScene scene = nullptr;
+    mutable std::atomic<uint64_t> rays{0};
+};
+
+namespace {
+void addFaces(const Object& object, const std::vector<Face>& faces, std::vector<float>& vertices,
+              std::vector<uint32_t>& indices) {
+    const uint32_t base = uint32_t(vertices.size() / 3);
+    for (const Vec3& p : object.positions) {
+        vertices.push_back(float(p.x));
+        vertices.push_back(float(p.y));
+        vertices.push_back(float(p.z));
+    }
+    for (const Face& f : faces) {
+        indices.insert(indices.end(), {base + f.v[0], base + f.v[1], base + f.v[2]});
+        if (f.count == 4) indices.insert(indices.end(), {base + f.v[0], base + f.v[2], base + f.v[3]});
+    }
+}
+}  // namespace
+
+Visibility::Visibility(const Scene& scene) : m_impl(std::make_unique<Impl>()) {
+    m_impl->device = rtcNewDevice("threads=0");
+    if (!m_impl->device) throw Error("Embree: cannot create a device");
+    std::vector<float> vertices;
+    std::vector<uint32_t> indices;
+    for (const Object& o : scene.objects)
+        addFaces(o, o.levels.empty() ? o.faces : o.levels.back().faces, vertices, indices);
+    m_impl->scene = rtcNewScene(m_impl->device);
+    rtcSetSceneBuildQuality(m_impl->scene, RTC_BUILD_QUALITY_HIGH);
+    if (!indices.empty()) {
+        RTCGeometry g = rtcNewGeometry(m_impl->device, RTC_GEOMETRY_TYPE_TRIANGLE);
+        float* vb = static_cast<float*>(rtcSetNewGeometryBuffer(
+            g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), vertices.size() / 3));
+        std::copy(vertices.begin(), vertices.end(), vb);
+        uint32_t* ib = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(
+            g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(uint32_t), indices.size() / 3));
+        std::copy(indices.begin(), indices.end(), ib);
+        rtcCommitGeometry(g);
+        rtcAttachGeometry(m_impl->scene, g);
+        rtcReleaseGeometry(g);
+    }
+    rtcCommitScene(m_impl->scene);
+    if (rtcGetDeviceError(m_impl->device) != RTC_ERROR_NONE)
+        throw Error("Embree: scene build failed");
+}
+
+Visibility::~Visibility() {
+    if (m_impl->scene) rtcReleaseScene(m_impl->scene);
+    if (m_impl->device) rtcReleaseDevice(m_impl->device);
+}
+
+void Visibility::occluded(const Segment* segments, size_t count, uint8_t* occluded) const {
+    RTCIntersectContext context;
+    rtcInitIntersectContext(&context);
+    context.flags = RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+    size_t i = 0;
+    for (; i + 16 <= count; i += 16) {
+        alignas(64) RTCRay16 r;
+        alignas(64) int valid[16];
+        for (int k = 0; k < 16; ++k) {
+            const Segment& s = segments[i + size_t(k)];
+            valid[k] = -1;
+            r.org_x[k] = float(s.origin.x); r.org_y[k] = float(s.origin.y); r.org_z[k] = float(s.origin.z);
+            r.dir_x[k] = float(s.direction.x); r.dir_y[k] = float(s.direction.y); r.dir_z[k] = float(s.direction.z);
+            r.tnear[k] = s.tNear; r.tfar[k] = s.tFar;
+            r.time[k] = 0; r.mask[k] = 0xFFFFFFFF; r.id[k] = 0; r.flags[k] = 0;
+        }
+        rtcOccluded16(valid, m_impl->scene, &context, &r);
+        for (int k = 0; k < 16; ++k) occluded[i + size_t(k)] = r.tfar[k] < 0 ? 1 : 0;
+    }
+    for (; i < count; ++i) {
+        const Segment& s = segments[i];
+        RTCRay r;
+        r.org_x = float(s.origin.x); r.org_y = float(s.origin.y); r.org_z = float(s.origin.z);
+        r.dir_x = float(s.direction.x); r.dir_y = float(s.direction.y); r.dir_z = float(s.direction.z);
+        r.tnear = s.tNear; r.tfar = s.tFar; r.time = 0; r.mask = 0xFFFFFFFF; r.id = 0; r.flags = 0;
+        rtcOccluded1(m_impl->scene, &context, &r);
+        occluded[i] = r.tfar < 0 ? 1 : 0;
+    }
+    m_impl->rays += count;
+}
+
+bool Visibility::intersect(const Vec3& origin, const Vec3& direction, double tFar, double* tHit) const {
+    RTCIntersectContext context;
+    rtcInitIntersectContext(&context);
+    RTCRayHit rh;
+    rh.ray.org_x = float(origin.x); rh.ray.org_y = float(origin.y); rh.ray.org_z = float(origin.z);
+    rh.ray.dir_x = float(direction.x); rh.ray.dir_y = float(direction.y); rh.ray.dir_z = float(direction.z);
+    rh.ray.tnear = 0; rh.ray.tfar = float(tFar); rh.ray.time = 0; rh.ray.mask = 0xFFFFFFFF;
+    rh.ray.id = 0; rh.ray.flags = 0;
+    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    rtcIntersect1(m_impl->scene, &context, &rh);
+    ++m_impl->rays;
+    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
+    if (tHit) *tHit = rh.ray.tfar;
+    return true;
+}
+
+uint64_t Visibility::raysCast() const { return m_impl->rays.load(); }
+
+}  // namespace dirclust
