@@ -2,6 +2,8 @@
 // is written by one task: results are independent of the thread count.
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 
 #include <tbb/parallel_for.h>
 
@@ -150,7 +152,12 @@ void Impl::pushPull(bool unit) {
         }
     });
     if (unit) return;
-    // Pull through the element trees (children were created after their parents).
+    pullElements();
+    pullClusters(false);
+}
+
+void Impl::pullElements() {
+    // Children were created after their parents, so a reverse sweep is bottom-up.
     for (size_t i = elements.size(); i-- > 0;) {
         Element& e = elements[i];
         if (e.childCount == 0) continue;
@@ -165,7 +172,6 @@ void Impl::pushPull(bool unit) {
         e.radiosity = area > 0 ? b / area : e.emitted;
         e.irradiance = area > 0 ? irr / area : Rgb();
     }
-    pullClusters(false);
 }
 
 void Impl::pullClusters(bool unit) {
@@ -218,9 +224,10 @@ void Impl::computeClosure() {
         while (elements[root].parent != kNone) root = elements[root].parent;
         const double sum = e.irradiance.r;
         e.irradiance = Rgb();
-        // Bound the correction: a factor far from 1 means the link structure is not yet
-        // resolved there, and normalising would only hide it.
-        if (elements[root].closed && sum > 0.5 && sum < 2.0) e.closure = float(1.0 / sum);
+        // The factor is bounded to [0.1, 10] so that a receiver whose links are far from
+        // resolved cannot amplify noise without limit; isotropic clusters can be off by 4
+        // in the direction of a flat cluster's normal (Φ/4π against BA/π).
+        if (elements[root].closed && sum > 0.1 && sum < 10.0) e.closure = float(1.0 / sum);
         else e.closure = 1;
     }
 }

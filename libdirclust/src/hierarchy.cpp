@@ -2,6 +2,7 @@
 // subdivision-surface hierarchy) and the cluster tree over all root elements.
 #include <algorithm>
 #include <cmath>
+#include <climits>
 #include <numeric>
 
 #include "dirclust/error.h"
@@ -28,9 +29,31 @@ Vec2 lerp2(const Vec2& a, const Vec2& b, double t) { return {a.u + (b.u - a.u) *
 
 }  // namespace
 
+void Impl::chooseFrame() {
+    Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
+    for (const Object& o : scene.objects)
+        for (const Vec3& p : o.positions) {
+            lo = vmin(lo, p);
+            hi = vmax(hi, p);
+        }
+    for (const Light& l : scene.lights) {
+        lo = vmin(lo, l.position);
+        hi = vmax(hi, l.position);
+    }
+    const double diagonal = lo.x <= hi.x ? length(hi - lo) : 0.0;
+    worldOrigin = lo.x <= hi.x ? lo : Vec3{};
+    worldScale = diagonal > 0 && std::isfinite(diagonal) ? diagonal : 1.0;
+    // Point lights in the local frame: E = I/r², so intensities scale by 1/worldScale².
+    lights = scene.lights;
+    const double k = 1.0 / (worldScale * worldScale);
+    for (Light& l : lights) {
+        l.position = toLocal(l.position);
+        l.intensity = l.intensity * k;
+        for (Rgb& c : l.shCoefficients) c = c * k;
+    }
+}
+
 void Impl::buildElements() {
-    const bool twoSidedAny = true;
-    (void)twoSidedAny;
     for (uint32_t o = 0; o < scene.objects.size(); ++o) {
         const Object& object = scene.objects[o];
         const Material& m = scene.materials.at(object.material);
@@ -46,7 +69,7 @@ void Impl::buildElements() {
                 for (int k = 0; k < face.count; ++k) {
                     // The back side reverses the winding so that its normal points backwards.
                     const int src = e.back ? (face.count - k) % face.count : k;
-                    e.corners[size_t(k)] = object.positions[face.v[size_t(src)]];
+                    e.corners[size_t(k)] = toLocal(object.positions[face.v[size_t(src)]]);
                 }
                 if (face.count == 4) e.param = {Vec2{0, 0}, Vec2{1, 0}, Vec2{1, 1}, Vec2{0, 1}};
                 else e.param = {Vec2{0, 0}, Vec2{1, 0}, Vec2{0, 1}, Vec2{0, 0}};
@@ -81,7 +104,7 @@ void Impl::buildElements() {
             hi = vmax(hi, elements[r].corners[size_t(k)]);
         }
     }
-    for (const Light& l : scene.lights) {
+    for (const Light& l : lights) {
         lo = vmin(lo, l.position);
         hi = vmax(hi, l.position);
     }
@@ -119,7 +142,7 @@ void Impl::subdivideElement(uint32_t index) {
             c.count = face.count;
             for (int k = 0; k < face.count; ++k) {
                 const int src = parent.back ? (face.count - k) % face.count : k;
-                c.corners[size_t(k)] = object.positions[face.v[size_t(src)]];
+                c.corners[size_t(k)] = toLocal(object.positions[face.v[size_t(src)]]);
             }
             c.level = parent.level + 1;
             c.levelFace = f;
@@ -241,8 +264,21 @@ void Impl::buildClusters() {
         return;
     }
     // Top-down median split on the longest axis of the centroid bounds: O(N log N).
-    // Leaves hold up to kLeafSize root elements.
+    // Leaves hold up to kLeafSize root elements. Splits use centroids quantised to 2^-30 of
+    // the scene bounds, so that ties (tessellated walls have many equal coordinates) break
+    // the same way whatever the scene's scale: the tree, and so the solution, is scale-
+    // invariant.
     constexpr uint32_t kLeafSize = 4;
+    Vec3 sceneLo{1e300, 1e300, 1e300}, sceneHi{-1e300, -1e300, -1e300};
+    for (uint32_t r : roots) {
+        sceneLo = vmin(sceneLo, elements[r].center);
+        sceneHi = vmax(sceneHi, elements[r].center);
+    }
+    const double extent = std::max({sceneHi.x - sceneLo.x, sceneHi.y - sceneLo.y, sceneHi.z - sceneLo.z, 1e-300});
+    std::vector<std::array<int64_t, 3>> key(elements.size());
+    for (uint32_t r : roots)
+        for (int a = 0; a < 3; ++a)
+            key[r][size_t(a)] = std::llround((elements[r].center[a] - sceneLo[a]) / extent * 1073741824.0);
     struct Task { uint32_t begin, end, cluster; };
     clusters.push_back(Cluster{});
     std::vector<Task> stack{{0, uint32_t(rootOrder.size()), 0}};
@@ -252,15 +288,18 @@ void Impl::buildClusters() {
         Cluster& c = clusters[t.cluster];
         c.rootBegin = t.begin;
         c.rootEnd = t.end;
-        Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300}, clo = lo, chi = hi;
+        Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
+        std::array<int64_t, 3> klo{INT64_MAX, INT64_MAX, INT64_MAX}, khi{INT64_MIN, INT64_MIN, INT64_MIN};
         for (uint32_t i = t.begin; i < t.end; ++i) {
             const Element& e = elements[rootOrder[i]];
             for (int k = 0; k < e.count; ++k) {
                 lo = vmin(lo, e.corners[size_t(k)]);
                 hi = vmax(hi, e.corners[size_t(k)]);
             }
-            clo = vmin(clo, e.center);
-            chi = vmax(chi, e.center);
+            for (size_t a = 0; a < 3; ++a) {
+                klo[a] = std::min(klo[a], key[rootOrder[i]][a]);
+                khi[a] = std::max(khi[a], key[rootOrder[i]][a]);
+            }
         }
         c.lo = lo;
         c.hi = hi;
@@ -273,13 +312,13 @@ void Impl::buildClusters() {
             }
             continue;
         }
-        const Vec3 ext = chi - clo;
-        const int axis = ext.x >= ext.y && ext.x >= ext.z ? 0 : (ext.y >= ext.z ? 1 : 2);
+        const int64_t ex = khi[0] - klo[0], ey = khi[1] - klo[1], ez = khi[2] - klo[2];
+        const size_t axis = ex >= ey && ex >= ez ? 0 : (ey >= ez ? 1 : 2);
         const uint32_t mid = (t.begin + t.end) / 2;
         std::nth_element(rootOrder.begin() + t.begin, rootOrder.begin() + mid, rootOrder.begin() + t.end,
                          [&](uint32_t a, uint32_t b) {
-                             const double ca = elements[a].center[axis], cb = elements[b].center[axis];
-                             return ca < cb || (ca == cb && a < b);
+                             const int64_t ka = key[a][axis], kb = key[b][axis];
+                             return ka < kb || (ka == kb && a < b);
                          });
         const uint32_t left = uint32_t(clusters.size()), right = left + 1;
         const uint8_t depth = uint8_t(clusters[t.cluster].depth + 1);

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <map>
 
 #include <tbb/global_control.h>
@@ -132,9 +134,9 @@ void Solver::solve(const ProgressCallback& progress) {
     const double budget = opt.timeBudgetSeconds;
 
     // --- build
+    d.chooseFrame();
     d.buildElements();
     d.buildClusters();
-    d.lights = d.scene.lights;
     d.lightPower.clear();
     d.emittedPower = 0;
     Rgb emitted;
@@ -145,7 +147,7 @@ void Solver::solve(const ProgressCallback& progress) {
         emitted += p;
     }
     d.emittedPower = emitted.maxComponent();
-    d.visibility = std::make_unique<Visibility>(d.scene);
+    d.visibility = std::make_unique<Visibility>(d.scene, d.worldOrigin, d.worldScale);
     if (opt.closureNormalisation) {
         tbb::parallel_for(size_t(0), d.roots.size(), [&](size_t i) {
             Element& e = d.elements[d.roots[i]];
@@ -182,7 +184,10 @@ void Solver::solve(const ProgressCallback& progress) {
         const double t1 = d.elapsed();
         const int sweeps = finalPass ? opt.maxIterations : 4;
         std::vector<double> prevChange(3, 0.0), prevLambda(3, 0.0);
-        int stableCount = 0;
+        int stableCount = 0, cooldown = 0;
+        bool extrapolated = false;
+        double changeBeforeExtrapolation = 0;
+        std::vector<Rgb> jacobiIterate;
         for (int sweep = 0; sweep < sweeps; ++sweep) {
             previous.resize(d.leaves.size());
             for (size_t k = 0; k < d.leaves.size(); ++k) previous[k] = d.elements[d.leaves[k]].radiosity;
@@ -198,10 +203,27 @@ void Solver::solve(const ProgressCallback& progress) {
                 }
             }
             const double totalAll = total[0] + total[1] + total[2];
-            residual = totalAll > 0 ? (change[0] + change[1] + change[2]) / totalAll : 0;
+            const double changeAll = change[0] + change[1] + change[2];
+            residual = totalAll > 0 ? changeAll / totalAll : 0;
+            if (extrapolated) {
+                extrapolated = false;
+                // The sweep after an extrapolation checks it: if it did not shrink the
+                // change, the dominant-mode assumption was wrong here; return to the plain
+                // iterate and leave extrapolation off for a while.
+                if (changeAll > changeBeforeExtrapolation) {
+                    for (size_t k = 0; k < d.leaves.size(); ++k) d.elements[d.leaves[k]].radiosity = jacobiIterate[k];
+                    d.pullElements();
+                    d.pullClusters(false);
+                    cooldown = 8;
+                    stableCount = 0;
+                    std::fill(prevChange.begin(), prevChange.end(), 0.0);
+                    residual = 1;
+                    continue;
+                }
+            }
             // Ambient extrapolation: once successive changes shrink at a steady ratio λ (the
             // dominant eigenvalue of the transfer operator), the remaining change is
-            // λ/(1−λ) times the last one; add it.
+            // λ/(1−λ) times the last one; add it (per channel).
             std::array<double, 3> lam{0, 0, 0};
             bool stable = sweep > 0;
             for (int ch = 0; ch < 3; ++ch) {
@@ -213,31 +235,6 @@ void Solver::solve(const ProgressCallback& progress) {
             lambda = std::max({lam[0], lam[1], lam[2]});
             stableCount = stable ? stableCount + 1 : 0;
             iterationError = residual * (lambda > 0 && lambda < 1 ? lambda / (1 - lambda) : 1.0);
-            if (stableCount >= 1 && lambda > 0.3) {
-                for (size_t k = 0; k < d.leaves.size(); ++k) {
-                    Element& e = d.elements[d.leaves[k]];
-                    for (int ch = 0; ch < 3; ++ch) {
-                        const double l = lam[size_t(ch)];
-                        if (!(l > 0 && l < 0.9999)) continue;
-                        const double delta = e.radiosity[ch] - previous[k][ch];
-                        e.radiosity[ch] = std::max(e.emitted[ch], e.radiosity[ch] + l / (1 - l) * delta);
-                    }
-                }
-                // Re-pull so clusters radiate the extrapolated solution.
-                for (size_t i = d.elements.size(); i-- > 0;) {
-                    Element& e = d.elements[i];
-                    if (e.childCount == 0) continue;
-                    Rgb b;
-                    double area = 0;
-                    for (uint32_t c = 0; c < e.childCount; ++c) {
-                        b += d.elements[e.firstChild + c].radiosity * d.elements[e.firstChild + c].area;
-                        area += d.elements[e.firstChild + c].area;
-                    }
-                    e.radiosity = area > 0 ? b / area : e.emitted;
-                }
-                d.pullClusters(false);
-                stableCount = -1;  // wait for two fresh ratios before extrapolating again
-            }
             for (int ch = 0; ch < 3; ++ch) {
                 prevLambda[size_t(ch)] = lam[size_t(ch)];
                 prevChange[size_t(ch)] = change[size_t(ch)];
@@ -255,6 +252,26 @@ void Solver::solve(const ProgressCallback& progress) {
                 d.stats.budgetExhausted = true;
                 stopAll = true;
                 break;
+            }
+            if (cooldown > 0) {
+                --cooldown;
+            } else if (stableCount >= 1 && lambda > 0.3) {
+                jacobiIterate.resize(d.leaves.size());
+                for (size_t k = 0; k < d.leaves.size(); ++k) {
+                    Element& e = d.elements[d.leaves[k]];
+                    jacobiIterate[k] = e.radiosity;
+                    for (int ch = 0; ch < 3; ++ch) {
+                        const double l = lam[size_t(ch)];
+                        if (!(l > 0 && l < 0.9999)) continue;
+                        const double delta = e.radiosity[ch] - previous[k][ch];
+                        e.radiosity[ch] = std::max(e.emitted[ch], e.radiosity[ch] + l / (1 - l) * delta);
+                    }
+                }
+                d.pullElements();
+                d.pullClusters(false);  // clusters radiate the extrapolated solution
+                extrapolated = true;
+                changeBeforeExtrapolation = changeAll;
+                stableCount = 0;
             }
         }
         solveTime += d.elapsed() - t1;
@@ -284,9 +301,11 @@ void Solver::solve(const ProgressCallback& progress) {
     Rgb lightOut;
     for (const Light& l : d.lights) lightOut += lightPower(l);
     outgoing += lightOut;
-    s.emitted = emitted.sum();
-    s.absorbed = absorbed.sum();
-    s.escaped = (outgoing - received).sum();
+    // Powers were computed in the normalised frame: areas scale by worldScale².
+    const double powerScale = d.worldScale * d.worldScale;
+    s.emitted = emitted.sum() * powerScale;
+    s.absorbed = absorbed.sum() * powerScale;
+    s.escaped = (outgoing - received).sum() * powerScale;
     s.balanceRel = s.emitted > 0 ? std::abs(s.emitted - s.absorbed - s.escaped) / s.emitted : 0;
     double linkError = 0;
     for (const Link& l : d.links) {
@@ -344,16 +363,16 @@ Solution Solver::solution() const {
         se.object = e.object;
         se.face = e.face;
         se.count = e.count;
-        se.corners = e.corners;
+        for (int k = 0; k < 4; ++k) se.corners[size_t(k)] = d.toWorld(e.corners[size_t(k)]);
         se.param = e.param;
         se.normal = e.normal;
-        se.area = e.area;
+        se.area = e.area * d.worldScale * d.worldScale;
         se.radiosity = e.radiosity;
         se.irradiance = e.irradiance;
         out.elements.push_back(se);
         const Face& f = d.scene.objects[e.object].faces[e.face];
-        out.polygonRadiosity[e.object][f.polygon] += e.radiosity * e.area;
-        out.polygonArea[e.object][f.polygon] += e.area;
+        out.polygonRadiosity[e.object][f.polygon] += e.radiosity * se.area;
+        out.polygonArea[e.object][f.polygon] += se.area;
         // L1 SH of the incident radiance. The solver's irradiance is known in total, not
         // per direction at surfaces, so the directional part comes from the links into the
         // element's ancestors (each link is an impulse from the direction of its source).

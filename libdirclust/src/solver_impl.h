@@ -3,6 +3,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -92,6 +93,20 @@ struct Impl {
     std::vector<uint32_t> leaves;
 
     double totalArea = 0, sceneDiagonal = 0, minElementArea = 0;
+    /// The solver works in a normalised frame, world = local·worldScale + worldOrigin, with
+    /// the scene's bounds mapped to a unit diagonal: every decision, ray and tie then sees
+    /// the same numbers whatever the scene's unit or scale (DESIGN 5, stability).
+    Vec3 worldOrigin;
+    double worldScale = 1;
+    /// Local coordinates are snapped to a 2^-40 grid so that a scaled copy of a scene maps
+    /// to bit-identical numbers (the division itself rounds differently per scale).
+    Vec3 toLocal(const Vec3& p) const {
+        const Vec3 q = (p - worldOrigin) / worldScale;
+        constexpr double grid = 1099511627776.0;  // 2^40
+        return {std::nearbyint(q.x * grid) / grid, std::nearbyint(q.y * grid) / grid, std::nearbyint(q.z * grid) / grid};
+    }
+    Vec3 toWorld(const Vec3& p) const { return p * worldScale + worldOrigin; }
+    void chooseFrame();
     double emittedPower = 0;
     double start = 0;
 
@@ -124,6 +139,7 @@ struct Impl {
     void sortLinks();
     void gather(bool unit);
     void pushPull(bool unit);
+    void pullElements();
     void pullClusters(bool unit);
     void computeClosure();
     double elapsed() const;

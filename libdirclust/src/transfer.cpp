@@ -206,7 +206,10 @@ void Impl::evaluateLink(Link& link) const {
     const int n = options.rays;
     Rng rng(hashLink(options.seed, s, r));
     const int strata = std::max(1, int(std::lround(std::sqrt(double(n)))));
-    const double sourceArea = refKind(s) == NodeKind::Light ? 0.0 : areaOf(s);
+    // The disk-form bound uses the source's projected area toward the receiver: a disk of
+    // that area seen face-on gives E⊥ = I/(r² + P/π), which never exceeds the source's
+    // radiosity however close the receiver is.
+    const double sourceArea = projectedArea(s, dir);
     const double scale = sceneDiagonal;
     Segment segments[64];
     double kernel[64];
@@ -229,7 +232,7 @@ void Impl::evaluateLink(Link& link) const {
                 kernel[j] = pointToPolygonFormFactor(x, er.normal, es.corners.data(), es.count);
             } else {
                 // Point-to-point factor 1/r², bounded as r → 0 by the disk form
-                // 1/(r² + A_s/π) so close objects can never gain energy.
+                // 1/(r² + P_s/π) so close objects can never gain energy.
                 kernel[j] = 1.0 / (lengthSquared(x - y) + sourceArea * kInvPi);
             }
             Segment& seg = segments[j];

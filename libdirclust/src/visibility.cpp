@@ -3,6 +3,7 @@
 #include <embree3/rtcore.h>
 
 #include <atomic>
+#include <cmath>
 #include <string>
 
 #include "dirclust/error.h"
@@ -17,9 +18,13 @@ struct Visibility::Impl {
 
 namespace {
 void addFaces(const Object& object, const std::vector<Face>& faces, std::vector<float>& vertices,
-              std::vector<uint32_t>& indices) {
+              std::vector<uint32_t>& indices, const Vec3& origin, double scale) {
     const uint32_t base = uint32_t(vertices.size() / 3);
-    for (const Vec3& p : object.positions) {
+    for (const Vec3& world : object.positions) {
+        // The same 2^-40 snapping as the solver's local frame (solver_impl.h).
+        const Vec3 q = (world - origin) / scale;
+        constexpr double grid = 1099511627776.0;
+        const Vec3 p{std::nearbyint(q.x * grid) / grid, std::nearbyint(q.y * grid) / grid, std::nearbyint(q.z * grid) / grid};
         vertices.push_back(float(p.x));
         vertices.push_back(float(p.y));
         vertices.push_back(float(p.z));
@@ -31,13 +36,13 @@ void addFaces(const Object& object, const std::vector<Face>& faces, std::vector<
 }
 }  // namespace
 
-Visibility::Visibility(const Scene& scene) : m_impl(std::make_unique<Impl>()) {
+Visibility::Visibility(const Scene& scene, const Vec3& origin, double scale) : m_impl(std::make_unique<Impl>()) {
     m_impl->device = rtcNewDevice("threads=0");
     if (!m_impl->device) throw Error("Embree: cannot create a device");
     std::vector<float> vertices;
     std::vector<uint32_t> indices;
     for (const Object& o : scene.objects)
-        addFaces(o, o.levels.empty() ? o.faces : o.levels.back().faces, vertices, indices);
+        addFaces(o, o.levels.empty() ? o.faces : o.levels.back().faces, vertices, indices, origin, scale);
     m_impl->scene = rtcNewScene(m_impl->device);
     rtcSetSceneBuildQuality(m_impl->scene, RTC_BUILD_QUALITY_HIGH);
     if (!indices.empty()) {

@@ -43,3 +43,179 @@ TEST(Solver, FurnaceQuick) {
     std::printf("links %llu iterations %d residual %g\n", (unsigned long long)solver.stats().links,
                 solver.stats().iterations, solver.stats().residual);
 }
+
+namespace {
+
+// Emitter ρ = 0 with Le = 1/π (Be = 1), receiver ρ = 1: the receiver's average radiosity is
+// the form factor from receiver to emitter (no interreflection can occur).
+double solvedFormFactor(Scene& scene, double epsilon) {
+    SolverOptions opt;
+    opt.epsilon = epsilon;
+    opt.rays = 4;
+    Solver solver(scene, opt);
+    solver.solve();
+    return objectRadiosity(scene, solver.solution(), "receiver");
+}
+
+}  // namespace
+
+TEST(Solver, ParallelRectanglesFormFactor) {
+    for (double c : {0.5, 1.0, 2.0}) {
+        for (double a : {1.0, 2.0}) {
+            Scene scene;
+            const uint32_t lamp = addMaterial(scene, "lamp", Rgb(0), Rgb(1 / kPi));
+            const uint32_t white = addMaterial(scene, "white", Rgb(1));
+            addQuad(scene, "receiver", white, {0, 0, 0}, {a, 0, 0}, {a, 1, 0}, {0, 1, 0});
+            addQuad(scene, "emitter", lamp, {0, 0, c}, {0, 1, c}, {a, 1, c}, {a, 0, c});
+            const double expected = parallelRectanglesFormFactor(a, 1, c);
+            // Within 1% once refined (the bound); the receiver is integrated by a
+            // midpoint rule over its refined elements and the emitter exactly.
+            EXPECT_NEAR(solvedFormFactor(scene, 1e-4), expected, 0.01 * expected) << "a " << a << " c " << c;
+        }
+    }
+}
+
+TEST(Solver, PerpendicularRectanglesFormFactor) {
+    for (double h : {0.5, 1.0, 2.0}) {
+        Scene scene;
+        const uint32_t lamp = addMaterial(scene, "lamp", Rgb(0), Rgb(1 / kPi));
+        const uint32_t white = addMaterial(scene, "white", Rgb(1));
+        // Receiver (surface 1, width w = 1) in z = 0 facing +z; emitter in x = 0 facing +x.
+        addQuad(scene, "receiver", white, {0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0});
+        addQuad(scene, "emitter", lamp, {0, 0, 0}, {0, 0, h}, {0, 1, h}, {0, 1, 0});
+        const double expected = perpendicularRectanglesFormFactor(1, h, 1);
+        EXPECT_NEAR(solvedFormFactor(scene, 1e-4), expected, 0.01 * expected) << "h " << h;
+    }
+}
+
+class FurnaceTest : public ::testing::TestWithParam<std::tuple<double, Clustering>> {};
+
+TEST_P(FurnaceTest, UniformRadiosity) {
+    const double rho = std::get<0>(GetParam());
+    Scene scene;
+    const uint32_t m = addMaterial(scene, "grey", Rgb(rho), Rgb(1.0 / kPi));
+    // A tessellated room, so that clusters exist and cluster links are used.
+    addBox(scene, "room", m, {0, 0, 0}, {2, 1, 1.5}, true, 4);
+    SolverOptions opt;
+    opt.clustering = std::get<1>(GetParam());
+    opt.epsilon = 1e-2;
+    Solver solver(scene, opt);
+    solver.solve();
+    const Solution sol = solver.solution();
+    const double expected = 1.0 / (1 - rho);  // B = π Le / (1 − ρ)
+    for (size_t o = 0; o < scene.objects.size(); ++o)
+        for (size_t p = 0; p < sol.polygonRadiosity[o].size(); ++p)
+            ASSERT_NEAR(sol.polygonRadiosity[o][p].g, expected, 0.005 * expected)
+                << scene.objects[o].name << " polygon " << p << " iterations " << solver.stats().iterations;
+    EXPECT_LT(solver.stats().iterations, 100) << "stiff solve must not need thousands of sweeps";
+    std::printf("rho %g %s: %d iterations, residual %.3g, links %llu\n", rho, toString(opt.clustering).c_str(),
+                solver.stats().iterations, solver.stats().residual, (unsigned long long)solver.stats().links);
+}
+
+INSTANTIATE_TEST_SUITE_P(AllModes, FurnaceTest,
+                         ::testing::Combine(::testing::Values(0.5, 0.9, 0.99, 0.999),
+                                            ::testing::Values(Clustering::Directional, Clustering::Isotropic,
+                                                              Clustering::None)));
+
+namespace {
+
+/// 64 small, partly overlapping cubes on a floor under a square lamp: touching and
+/// interpenetrating surfaces (DESIGN 2.5), in an open scene.
+Scene overlappingCubes(double scale = 1.0) {
+    Scene scene;
+    const uint32_t lamp = addMaterial(scene, "lamp", Rgb(0), Rgb(5));
+    const uint32_t white = addMaterial(scene, "white", Rgb(0.8, 0.7, 0.6));
+    addQuad(scene, "floor", white, Vec3{-2, 0, -2} * scale, Vec3{-2, 0, 2} * scale, Vec3{2, 0, 2} * scale,
+            Vec3{2, 0, -2} * scale, 4);
+    addQuad(scene, "lamp", lamp, Vec3{-0.5, 3, -0.5} * scale, Vec3{0.5, 3, -0.5} * scale, Vec3{0.5, 3, 0.5} * scale,
+            Vec3{-0.5, 3, 0.5} * scale);
+    for (int i = 0; i < 4; ++i)
+        for (int j = 0; j < 4; ++j)
+            for (int k = 0; k < 4; ++k) {
+                // pitch 0.25, size 0.3: neighbours overlap by 0.05
+                const Vec3 lo{-0.5 + 0.25 * i, 0.25 * k, -0.5 + 0.25 * j};
+                addBox(scene, "cube" + std::to_string(i * 16 + j * 4 + k), white, lo * scale,
+                       (lo + Vec3{0.3, 0.3, 0.3}) * scale, false);
+            }
+    return scene;
+}
+
+}  // namespace
+
+class EnergyTest : public ::testing::TestWithParam<Clustering> {};
+
+TEST_P(EnergyTest, BalanceAndNoGainOnOverlappingCubes) {
+    Scene scene = overlappingCubes();
+    SolverOptions opt;
+    opt.clustering = GetParam();
+    opt.epsilon = 1e-3;
+    Solver solver(scene, opt);
+    solver.solve();
+    const SolverStats& s = solver.stats();
+    // Balance: emitted = absorbed + escaped once converged (tolerance 1e-4 on the
+    // extrapolated change bounds the imbalance well below 0.1%).
+    EXPECT_LT(s.balanceRel, 1e-3) << "emitted " << s.emitted << " absorbed " << s.absorbed << " escaped " << s.escaped;
+    // No energy gain: links never deliver more than was sent out, so the escaped power
+    // (sent minus received) is non-negative. Rounding allows 1e-9 of the emitted power.
+    EXPECT_GE(s.escaped, -1e-9 * s.emitted);
+    EXPECT_TRUE(s.converged) << s.stopReason;
+    for (const SolutionElement& e : solver.solution().elements)
+        for (int ch = 0; ch < 3; ++ch) ASSERT_TRUE(std::isfinite(e.radiosity[ch]) && e.radiosity[ch] >= 0);
+}
+
+INSTANTIATE_TEST_SUITE_P(AllModes, EnergyTest,
+                         ::testing::Values(Clustering::Directional, Clustering::Isotropic, Clustering::None));
+
+TEST(Solver, ScaleInvariance) {
+    // Radiosity under area emitters depends only on angles: scaling the scene by 1e-4 or
+    // 1e4 must give the same answer. The solver maps the scene to a unit frame snapped to a
+    // 2^-40 grid, so a scaled copy yields the same numbers except where a coordinate falls
+    // within rounding of a grid boundary: the solutions agree to rounding (1e-9 allows the
+    // last digits of the final rescaling of areas).
+    std::vector<Rgb> reference;
+    for (double scale : {1.0, 1e-4, 1e4}) {
+        Scene scene;
+        const uint32_t lamp = addMaterial(scene, "lamp", Rgb(0), Rgb(5));
+        const uint32_t white = addMaterial(scene, "white", Rgb(0.7, 0.6, 0.5));
+        addBox(scene, "room", white, Vec3{0, 0, 0} * scale, Vec3{3, 2, 3} * scale, true, 3);
+        addBox(scene, "block", white, Vec3{1, 0.4, 1} * scale, Vec3{1.8, 1.2, 1.6} * scale, false);
+        addQuad(scene, "lamp", lamp, Vec3{1.2, 1.9, 1.2} * scale, Vec3{1.8, 1.9, 1.2} * scale,
+                Vec3{1.8, 1.9, 1.8} * scale, Vec3{1.2, 1.9, 1.8} * scale);
+        SolverOptions opt;
+        opt.epsilon = 1e-2;
+        Solver solver(scene, opt);
+        solver.solve();
+        const Solution sol = solver.solution();
+        std::vector<Rgb> values;
+        for (const auto& obj : sol.polygonRadiosity)
+            for (const Rgb& b : obj) values.push_back(b);
+        if (reference.empty()) {
+            reference = values;
+            continue;
+        }
+        ASSERT_EQ(values.size(), reference.size());
+        double num = 0, den = 0;
+        for (size_t i = 0; i < values.size(); ++i)
+            for (int ch = 0; ch < 3; ++ch) {
+                num += std::pow(values[i][ch] - reference[i][ch], 2);
+                den += std::pow(reference[i][ch], 2);
+            }
+        EXPECT_LT(std::sqrt(num / den), 1e-9) << "scale " << scale;
+    }
+}
+
+TEST(Solver, DeterministicAcrossThreadCounts) {
+    std::vector<double> first;
+    for (int threads : {1, 2, 4}) {
+        Scene scene = overlappingCubes();
+        SolverOptions opt;
+        opt.threads = threads;
+        Solver solver(scene, opt);
+        solver.solve();
+        std::vector<double> values;
+        for (const auto& obj : solver.solution().polygonRadiosity)
+            for (const Rgb& b : obj) values.insert(values.end(), {b.r, b.g, b.b});
+        if (first.empty()) first = values;
+        else EXPECT_EQ(values, first) << "threads " << threads;  // bit for bit
+    }
+}

@@ -22,7 +22,8 @@ class Visibility {
 public:
     /// Builds an occlusion structure over every face of the scene (the finest explicit
     /// level for objects that have one). Throws dirclust::Error if Embree fails.
-    explicit Visibility(const Scene& scene);
+    /// Positions are mapped to (p − origin)/scale, the frame in which segments are given.
+    explicit Visibility(const Scene& scene, const Vec3& origin = {}, double scale = 1.0);
     ~Visibility();
     Visibility(const Visibility&) = delete;
     Visibility& operator=(const Visibility&) = delete;

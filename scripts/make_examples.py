@@ -1,0 +1,152 @@
+#!/usr/bin/env python3
+"""Writes the bundled example scenes (examples/*/scene.json). Run from the repository root;
+the committed scenes are its output, so users never need to run it."""
+import json, math, os
+
+def fmt(v):
+    return [round(x, 6) for x in v]
+
+def orient(poly, inside):
+    """Orders a planar polygon so that its front side (right-hand rule) faces `inside`."""
+    a, b, c = poly[0], poly[1], poly[2]
+    u = [b[i] - a[i] for i in range(3)]; v = [c[i] - a[i] for i in range(3)]
+    n = [u[1]*v[2]-u[2]*v[1], u[2]*v[0]-u[0]*v[2], u[0]*v[1]-u[1]*v[0]]
+    d = sum(n[i] * (inside[i] - a[i]) for i in range(3))
+    return poly if d > 0 else list(reversed(poly))
+
+def write(name, scene):
+    os.makedirs(f"examples/{name}", exist_ok=True)
+    with open(f"examples/{name}/scene.json", "w") as f:
+        json.dump(scene, f, indent=1)
+        f.write("\n")
+
+def cornell():
+    inside = [278, 274, 280]
+    def q(*pts, toward=inside):
+        return orient([list(p) for p in pts], toward)
+    objects = [
+        {"name": "floor", "material": "white", "quad": q((552.8,0,0),(0,0,0),(0,0,559.2),(549.6,0,559.2))},
+        {"name": "ceiling", "material": "white", "quad": q((556,548.8,0),(556,548.8,559.2),(0,548.8,559.2),(0,548.8,0))},
+        {"name": "back_wall", "material": "white", "quad": q((549.6,0,559.2),(0,0,559.2),(0,548.8,559.2),(556,548.8,559.2))},
+        {"name": "green_wall", "material": "green", "quad": q((0,0,559.2),(0,0,0),(0,548.8,0),(0,548.8,559.2))},
+        {"name": "red_wall", "material": "red", "quad": q((552.8,0,0),(549.6,0,559.2),(556,548.8,559.2),(556,548.8,0))},
+        {"name": "light", "material": "light", "quad": q((343,548.7,227),(343,548.7,332),(213,548.7,332),(213,548.7,227), toward=(278,0,280))},
+    ]
+    def block(name, corners, top):
+        c = [sum(p[0] for p in corners)/4, top/2, sum(p[1] for p in corners)/4]
+        out = [{"name": f"{name}_top", "material": "white",
+                "quad": orient([[x, top, z] for x, z in corners], [c[0], top + 100, c[2]])}]
+        for i in range(4):
+            (x0, z0), (x1, z1) = corners[i], corners[(i+1) % 4]
+            poly = [[x0,0,z0],[x1,0,z1],[x1,top,z1],[x0,top,z0]]
+            mid = [(x0+x1)/2, top/2, (z0+z1)/2]
+            away = [2*mid[0]-c[0], mid[1], 2*mid[2]-c[2]]
+            out.append({"name": f"{name}_side{i}", "material": "white", "quad": orient(poly, away)})
+        return out
+    objects += block("short_block", [(130,65),(82,225),(240,272),(290,114)], 165)
+    objects += block("tall_block", [(423,247),(265,296),(314,456),(472,406)], 330)
+    scene = {
+        "format": "dirclust-scene/1", "unit": "mm",
+        "camera": {"eye": [278,273,-800], "target": [278,273,0], "up": [0,1,0], "vfov_deg": 39.3, "resolution": [256,256]},
+        "materials": {
+            "white": {"reflectance": [0.725,0.71,0.68]},
+            "red": {"reflectance": [0.63,0.065,0.05]},
+            "green": {"reflectance": [0.14,0.45,0.091]},
+            "light": {"reflectance": [0.78,0.78,0.78], "emission": [17,12,4]}},
+        "objects": objects,
+        "solver": {"clustering": "directional", "sh_order": 2, "epsilon": 1e-3}}
+    write("cornell-box", scene)
+
+def simple():
+    scene = {
+        "format": "dirclust-scene/1", "unit": "m",
+        "camera": {"eye": [2.5,1.6,-4.0], "target": [2.5,1.2,2.5], "up": [0,1,0], "vfov_deg": 50, "resolution": [256,256]},
+        "materials": {"wall": {"reflectance": [0.7,0.7,0.7]}, "box": {"reflectance": [0.5,0.6,0.8]},
+                      "lamp": {"reflectance": [0.0,0.0,0.0], "emission": [10,10,10]}},
+        "objects": [
+            {"name": "room", "material": "wall", "box": {"min": [0,0,0], "max": [5,3,5], "inward": True}},
+            {"name": "lamp", "material": "lamp", "quad": [[2,2.99,2],[3,2.99,2],[3,2.99,3],[2,2.99,3]]},
+            {"name": "box", "material": "box", "box": {"min": [1.0,0,1.5], "max": [2.0,1.2,2.5]}}],
+        "solver": {"clustering": "directional", "sh_order": 2, "epsilon": 1e-3}}
+    # the lamp faces down: (v1-v0)x(v2-v0) = (1,0,0)x(1,0,1) = (0,-1,0)
+    write("simple", scene)
+
+def cubes():
+    objects = [{"name": "ceiling", "material": "ceiling", "grid": None}]
+    # ceiling: 32x32 grid facing down at y = 1.5 over x,z in [-1.5,1.5]
+    n = 32; s = 3.0 / n
+    pts = []
+    objects = []
+    polys = []
+    for j in range(n):
+        for i in range(n):
+            x0, z0 = -1.5 + i*s, -1.5 + j*s
+            polys.append([[x0,1.5,z0],[x0+s,1.5,z0],[x0+s,1.5,z0+s],[x0,1.5,z0+s]])
+    # write the ceiling as an OBJ mesh beside the scene (one object, 1024 faces)
+    os.makedirs("examples/cubes", exist_ok=True)
+    with open("examples/cubes/ceiling.obj", "w") as f:
+        f.write("# 32x32 ceiling grid facing down (-y), written by scripts/make_examples.py\n")
+        for j in range(n+1):
+            for i in range(n+1):
+                f.write(f"v {-1.5+i*s:.6f} 1.5 {-1.5+j*s:.6f}\n")
+        for j in range(n):
+            for i in range(n):
+                a = j*(n+1)+i+1; b = a+1; c = a+n+2; d = a+n+1
+                f.write(f"f {a} {d} {c} {b}\n")   # normal -y
+    objects.append({"name": "ceiling", "material": "ceiling", "mesh": "ceiling.obj"})
+    k = 0
+    m = 9; size = 0.07; pitch = 1.0 / m
+    for iz in range(m):
+        for iy in range(10):
+            for ix in range(m):
+                x = -0.5 + (ix + 0.5) * pitch; y = -0.5 + (iy + 0.5) * 0.1; z = -0.5 + (iz + 0.5) * pitch
+                h = size / 2
+                objects.append({"name": f"cube{k}", "material": "cube",
+                                "box": {"min": fmt([x-h,y-h,z-h]), "max": fmt([x+h,y+h,z+h])}})
+                k += 1
+    scene = {
+        "format": "dirclust-scene/1", "unit": "m",
+        "camera": {"eye": [0.0,-2.2,-3.2], "target": [0,0.6,0], "up": [0,1,0], "vfov_deg": 60, "resolution": [256,256]},
+        "materials": {"ceiling": {"reflectance": [0.7,0.7,0.7]}, "cube": {"reflectance": [0.8,0.8,0.8]}},
+        "objects": objects,
+        "lights": [{"name": "spot", "type": "spot", "position": [-4,-0.5,0], "direction": [4,0.5,0],
+                    "intensity": [400,400,400], "cone_deg": 8, "falloff_deg": 2}],
+        "solver": {"clustering": "directional", "sh_order": 2, "epsilon": 1e-3}}
+    write("cubes", scene)
+
+def slanted():
+    objects = []
+    n = 32; s = 4.0 / n
+    with open("examples/slanted-plates/floor.obj", "w") as f:
+        f.write("# 32x32 floor grid facing up (+y), written by scripts/make_examples.py\n")
+        for j in range(n+1):
+            for i in range(n+1):
+                f.write(f"v {-2+i*s:.6f} 0 {-2+j*s:.6f}\n")
+        for j in range(n):
+            for i in range(n):
+                a = j*(n+1)+i+1; b = a+1; c = a+n+2; d = a+n+1
+                f.write(f"f {a} {d} {c} {b}\n")
+    objects.append({"name": "floor", "material": "floor", "mesh": "floor.obj"})
+    # 6x6 parallel plates tilted 60 degrees about z, in a 1 m cube centred at y = 1.5
+    k = 0; m = 6; w = 0.14; t = math.radians(60)
+    for iz in range(m):
+        for ix in range(m):
+            cx = -0.5 + (ix + 0.5) / m; cz = -0.5 + (iz + 0.5) / m
+            for iy in range(3):
+                cy = 1.2 + iy * 0.3
+                dx, dy = w * math.cos(t) / 2, w * math.sin(t) / 2
+                p = [[cx-dx, cy-dy, cz-w/2], [cx+dx, cy+dy, cz-w/2], [cx+dx, cy+dy, cz+w/2], [cx-dx, cy-dy, cz+w/2]]
+                objects.append({"name": f"plate{k}", "material": "plate", "polygon": [fmt(v) for v in p]})
+                k += 1
+    scene = {
+        "format": "dirclust-scene/1", "unit": "m",
+        "camera": {"eye": [0,4.5,-4.5], "target": [0,0.5,0], "up": [0,1,0], "vfov_deg": 50, "resolution": [256,256]},
+        "materials": {"floor": {"reflectance": [0.7,0.7,0.7]},
+                      "plate": {"reflectance": [0.5,0.5,0.5], "two_sided": True}},
+        "objects": objects,
+        "lights": [{"name": "sun", "type": "point", "position": [0,6,0], "intensity": [100,100,100]}],
+        "solver": {"clustering": "directional", "sh_order": 2, "epsilon": 1e-3, "visibility": "extinction"}}
+    write("slanted-plates", scene)
+
+if __name__ == "__main__":
+    cornell(); simple(); cubes(); slanted()
