@@ -1,0 +1,1173 @@
+// USD (.usda) input: the strict subset of docs/usd.md, read into the scene model.
+//
+// Parsing is usda_parser.cpp's; this file interprets the prim tree: stage metadata
+// (upAxis, metersPerUnit), Xform hierarchies, Mesh (polygons or subdivision surfaces through
+// refineSubdivision), Material/Shader (UsdPreviewSurface) bindings, displayColor and
+// Camera. Everything outside the subset is an error naming file, line, prim path and the
+// construct. Conventions:
+// - USD writes matrices for row vectors (p' = p M, translation in the last row); here
+//   every matrix is for column vectors (p' = M p), so USD matrices are transposed on read.
+// - xformOpOrder lists ops outermost first: localToParent = op0 * op1 * ... (columns).
+// - Z-up stages are rotated to Y-up by -90 degrees about X: (x, y, z) -> (x, z, -y).
+// - A transform that mirrors (negative determinant) reverses the winding so that the front
+//   side stays the one USD renders as front; so does orientation = "leftHanded".
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <optional>
+#include <set>
+#include <sstream>
+#include <tuple>
+
+#include "dirclust/error.h"
+#include "dirclust/io/usd.h"
+#include "subdivision_internal.h"
+#include "usda_parser.h"
+
+namespace dirclust::io {
+namespace {
+
+using usda::Attribute;
+using usda::Prim;
+using usda::Relationship;
+using usda::Value;
+using Kind = usda::Value::Kind;
+
+/// Default refinement level of a USD subdivision mesh without dirclust:subdivisionLevel
+/// (USD has no standard attribute for it).
+constexpr int kDefaultUsdSubdivisionLevel = 2;
+
+/// UsdPreviewSurface roughness -> modified-Phong exponent. Blinn-Phong with exponent
+/// n_h matches a Beckmann/GGX lobe of width alpha = roughness^2 for n_h = 2/alpha^2 - 2,
+/// and a Phong lobe about the mirror direction is about four times wider in angle than
+/// the same lobe about the half vector, so n = n_h / 4 = 1/(2 r^4) - 1/2. Clamped to
+/// [0, kMaxPhongExponent]; writeUsda inverts it exactly.
+constexpr double kMaxPhongExponent = 1e4;
+
+/// 4x4 matrix for column vectors, m[row][col].
+struct Mat4 {
+    double m[4][4] = {{1, 0, 0, 0}, {0, 1, 0, 0}, {0, 0, 1, 0}, {0, 0, 0, 1}};
+    Mat4 operator*(const Mat4& o) const {
+        Mat4 r;
+        for (int i = 0; i < 4; ++i)
+            for (int j = 0; j < 4; ++j) {
+                r.m[i][j] = 0;
+                for (int k = 0; k < 4; ++k) r.m[i][j] += m[i][k] * o.m[k][j];
+            }
+        return r;
+    }
+    Vec3 point(const Vec3& p) const {
+        const double w = m[3][0] * p.x + m[3][1] * p.y + m[3][2] * p.z + m[3][3];
+        return Vec3{m[0][0] * p.x + m[0][1] * p.y + m[0][2] * p.z + m[0][3],
+                    m[1][0] * p.x + m[1][1] * p.y + m[1][2] * p.z + m[1][3],
+                    m[2][0] * p.x + m[2][1] * p.y + m[2][2] * p.z + m[2][3]} /
+               w;
+    }
+    Vec3 vector(const Vec3& v) const {
+        return {m[0][0] * v.x + m[0][1] * v.y + m[0][2] * v.z,
+                m[1][0] * v.x + m[1][1] * v.y + m[1][2] * v.z,
+                m[2][0] * v.x + m[2][1] * v.y + m[2][2] * v.z};
+    }
+    double det3() const {
+        return m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) -
+               m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
+               m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+    }
+    bool isAffine() const {
+        return m[3][0] == 0 && m[3][1] == 0 && m[3][2] == 0 && m[3][3] == 1;
+    }
+    /// Gauss-Jordan with partial pivoting; false when singular.
+    bool inverse(Mat4& out) const {
+        double a[4][8];
+        for (int i = 0; i < 4; ++i)
+            for (int j = 0; j < 4; ++j) a[i][j] = m[i][j], a[i][j + 4] = i == j ? 1 : 0;
+        for (int c = 0; c < 4; ++c) {
+            int p = c;
+            for (int r = c + 1; r < 4; ++r)
+                if (std::abs(a[r][c]) > std::abs(a[p][c])) p = r;
+            if (!(std::abs(a[p][c]) > 1e-300)) return false;
+            for (int j = 0; j < 8; ++j) std::swap(a[c][j], a[p][j]);
+            const double d = a[c][c];
+            for (int j = 0; j < 8; ++j) a[c][j] /= d;
+            for (int r = 0; r < 4; ++r)
+                if (r != c) {
+                    const double f = a[r][c];
+                    for (int j = 0; j < 8; ++j) a[r][j] -= f * a[c][j];
+                }
+        }
+        for (int i = 0; i < 4; ++i)
+            for (int j = 0; j < 4; ++j) out.m[i][j] = a[i][j + 4];
+        return true;
+    }
+};
+
+Mat4 translation(const Vec3& t) {
+    Mat4 r;
+    r.m[0][3] = t.x, r.m[1][3] = t.y, r.m[2][3] = t.z;
+    return r;
+}
+Mat4 scaling(const Vec3& s) {
+    Mat4 r;
+    r.m[0][0] = s.x, r.m[1][1] = s.y, r.m[2][2] = s.z;
+    return r;
+}
+Mat4 rotation(int axis, double degrees) {
+    const double a = degrees * kPi / 180, c = std::cos(a), s = std::sin(a);
+    Mat4 r;
+    const int i = (axis + 1) % 3, j = (axis + 2) % 3;
+    r.m[i][i] = c, r.m[i][j] = -s, r.m[j][i] = s, r.m[j][j] = c;
+    return r;
+}
+/// USD rotateXYZ: about X first, then Y, then Z.
+Mat4 rotationXYZ(const Vec3& deg) { return rotation(2, deg.z) * rotation(1, deg.y) * rotation(0, deg.x); }
+
+std::string fmt(double v) {
+    std::ostringstream s;
+    s << v;
+    return s.str();
+}
+std::string fmt(const Vec3& v) { return "(" + fmt(v.x) + ", " + fmt(v.y) + ", " + fmt(v.z) + ")"; }
+
+bool startsWith(const std::string& s, const std::string& prefix) {
+    return s.compare(0, prefix.size(), prefix) == 0;
+}
+
+/// Harmless metadata (ignored). Composition and instancing are rejected by name.
+const std::set<std::string> kLayerMetadata = {
+    "doc", "comment", "defaultPrim", "upAxis", "metersPerUnit", "kilogramsPerUnit",
+    "startTimeCode", "endTimeCode", "timeCodesPerSecond", "framesPerSecond", "customLayerData",
+    "documentation"};
+const std::set<std::string> kPrimMetadata = {"doc", "comment", "kind", "apiSchemas",
+                                             "customData", "assetInfo", "displayName",
+                                             "hidden", "active", "instanceable", "sdrMetadata",
+                                             "documentation"};
+const std::map<std::string, std::string> kCompositionMetadata = {
+    {"references", "references"},   {"payload", "payloads"},
+    {"inherits", "inherits"},       {"specializes", "specializes"},
+    {"variants", "variant selections"}, {"variantSets", "variant sets"},
+    {"clips", "value clips"},       {"clipSets", "value clips"},
+    {"subLayers", "sublayers"},     {"relocates", "relocates"}};
+const std::set<std::string> kSupportedTypes = {"", "Scope", "Xform", "Mesh", "Camera",
+                                               "Material", "Shader"};
+
+/// What a material binding asks for: the Material prim and the sidedness of the mesh.
+struct MaterialUse {
+    bool oneSided = false;
+    bool twoSided = false;
+};
+
+class StageReader {
+    struct MeshJob {
+        const Prim* prim;
+        Mat4 world;
+    };
+    struct CameraJob {
+        const Prim* prim;
+        Mat4 world;
+    };
+
+public:
+    StageReader(const std::filesystem::path& path, Scene& scene, std::string prefix,
+                const Mat4& worldFromStage, bool wholeScene)
+        : m_path(path), m_file(path.string()), m_scene(scene), m_prefix(std::move(prefix)),
+          m_userWorldFromStage(worldFromStage), m_wholeScene(wholeScene) {}
+
+    void read() {
+        std::ifstream in(m_path, std::ios::binary | std::ios::ate);
+        if (!in) throw Error(m_file + ": cannot open the USD file");
+        std::string text(size_t(in.tellg()), '\0');
+        in.seekg(0);
+        if (!in.read(text.data(), std::streamsize(text.size())))
+            throw Error(m_file + ": cannot read the USD file");
+        m_layer = usda::parse(text, m_file);
+        layerMetadata();
+        for (const auto& root : m_layer.roots) index(*root);
+        for (const auto& root : m_layer.roots) walk(*root, m_worldFromStage, true);
+        buildMaterials();
+        buildMeshes();
+        buildCamera();
+    }
+
+private:
+    // ---- errors and values ----------------------------------------------------------------
+
+    [[noreturn]] void fail(int line, const Prim& p, const std::string& message) const {
+        throw Error(m_file + ":" + std::to_string(line) + ": " + p.path + ": " + message);
+    }
+    std::string where(int line, const Prim& p) const {
+        return m_file + ":" + std::to_string(line) + ": " + p.path;
+    }
+
+    double number(const Prim& p, const Attribute& a) const {
+        if (a.value.kind == Kind::Number) return a.value.number;
+        if (a.value.kind == Kind::Bool) return a.value.boolean ? 1 : 0;
+        fail(a.line, p, a.name + " = " + a.value.kindName() + " (expected a number)");
+    }
+    double finiteNumber(const Prim& p, const Attribute& a) const {
+        const double v = number(p, a);
+        if (!std::isfinite(v)) fail(a.line, p, a.name + " = " + fmt(v) + " is not finite");
+        return v;
+    }
+    int64_t integer(const Prim& p, const Attribute& a) const {
+        const double v = finiteNumber(p, a);
+        if (v != std::floor(v) || std::abs(v) > 9e15)
+            fail(a.line, p, a.name + " = " + fmt(v) + " is not an integer");
+        return int64_t(v);
+    }
+    bool boolean(const Prim& p, const Attribute& a) const {
+        if (a.value.kind == Kind::Bool) return a.value.boolean;
+        if (a.value.kind == Kind::Number && (a.value.number == 0 || a.value.number == 1))
+            return a.value.number == 1;
+        fail(a.line, p, a.name + " = " + a.value.kindName() + " (expected a bool)");
+    }
+    std::string token(const Prim& p, const Attribute& a) const {
+        if (a.value.kind == Kind::String) return a.value.text;
+        fail(a.line, p, a.name + " = " + a.value.kindName() + " (expected a token in quotes)");
+    }
+    std::vector<std::string> tokens(const Prim& p, const Attribute& a) const {
+        std::vector<std::string> out;
+        if (a.value.kind == Kind::List) {
+            for (const auto& i : a.value.items) {
+                if (i.kind != Kind::String)
+                    fail(a.line, p, a.name + " lists " + i.kindName() + " (expected tokens)");
+                out.push_back(i.text);
+            }
+            return out;
+        }
+        fail(a.line, p, a.name + " = " + a.value.kindName() + " (expected a list of tokens)");
+    }
+    Vec3 vec3(const Prim& p, const Attribute& a) const {
+        const Value& v = a.value;
+        if (v.kind == Kind::Tuple && v.items.size() == 3) {
+            Vec3 r;
+            for (int i = 0; i < 3; ++i) {
+                if (v.items[size_t(i)].kind != Kind::Number) break;
+                r[i] = v.items[size_t(i)].number;
+                if (i == 2) {
+                    if (!isFinite(r)) fail(a.line, p, a.name + " = " + fmt(r) + " is not finite");
+                    return r;
+                }
+            }
+        }
+        fail(a.line, p, a.name + " = " + v.kindName() + " (expected a tuple of 3 numbers)");
+    }
+    std::vector<int64_t> integers(const Prim& p, const Attribute& a) const {
+        std::vector<int64_t> out;
+        if (a.value.kind == Kind::List && a.value.items.empty()) return out;
+        if (a.value.kind != Kind::NumberList)
+            fail(a.line, p, a.name + " = " + a.value.kindName() + " (expected a list of integers)");
+        out.reserve(a.value.flat.size());
+        for (size_t i = 0; i < a.value.flat.size(); ++i) {
+            const double v = a.value.flat[i];
+            if (!(v == std::floor(v)) || std::abs(v) > 4e9)
+                fail(a.line, p, a.name + "[" + std::to_string(i) + "] = " + fmt(v) + " is not an integer");
+            out.push_back(int64_t(v));
+        }
+        return out;
+    }
+    std::vector<double> numbers(const Prim& p, const Attribute& a) const {
+        if (a.value.kind == Kind::List && a.value.items.empty()) return {};
+        if (a.value.kind != Kind::NumberList)
+            fail(a.line, p, a.name + " = " + a.value.kindName() + " (expected a list of numbers)");
+        for (size_t i = 0; i < a.value.flat.size(); ++i)
+            if (!std::isfinite(a.value.flat[i]))
+                fail(a.line, p, a.name + "[" + std::to_string(i) + "] is not finite");
+        return a.value.flat;
+    }
+    /// A list of n-tuples, flattened.
+    std::vector<double> tuples(const Prim& p, const Attribute& a, int n) const {
+        if (a.value.kind == Kind::List && a.value.items.empty()) return {};
+        if (a.value.kind != Kind::TupleList || a.value.tupleSize != n)
+            fail(a.line, p, a.name + " = " + a.value.kindName() +
+                                (a.value.kind == Kind::TupleList
+                                     ? " of " + std::to_string(a.value.tupleSize) + " numbers"
+                                     : std::string()) +
+                                " (expected a list of " + std::to_string(n) + "-tuples)");
+        for (size_t i = 0; i < a.value.flat.size(); ++i)
+            if (!std::isfinite(a.value.flat[i]))
+                fail(a.line, p, a.name + "[" + std::to_string(i / size_t(n)) + "] is not finite");
+        return a.value.flat;
+    }
+    const Attribute* valued(const Prim& p, const std::string& name) const {
+        const Attribute* a = p.attribute(name);
+        return a && a->hasValue ? a : nullptr;
+    }
+    std::string interpolation(const Prim& p, const Attribute& a, const char* fallback) const {
+        const Value* v = a.meta("interpolation");
+        if (!v) return fallback;
+        if (v->kind != Kind::String)
+            fail(a.line, p, a.name + ": interpolation = " + v->kindName() + " (expected a token)");
+        return v->text;
+    }
+
+    // ---- layer and prim checks --------------------------------------------------------------
+
+    void layerMetadata() {
+        double metersPerUnit = 0.01;  // USD's fallback when unauthored
+        std::string upAxis = "Y";
+        for (const auto& e : m_layer.metadata) {
+            const std::string at = m_file + ":" + std::to_string(e.line) + ": ";
+            auto comp = kCompositionMetadata.find(e.name);
+            if (comp != kCompositionMetadata.end())
+                throw Error(at + "layer metadata \"" + e.name + "\": " + comp->second +
+                            " (composition) are not supported");
+            if (!kLayerMetadata.count(e.name))
+                throw Error(at + "layer metadata \"" + e.name + "\" is not supported");
+            if (e.name == "upAxis") {
+                if (e.value.kind != Kind::String || (e.value.text != "Y" && e.value.text != "Z"))
+                    throw Error(at + "upAxis must be \"Y\" or \"Z\"");
+                upAxis = e.value.text;
+            }
+            if (e.name == "metersPerUnit") {
+                if (e.value.kind != Kind::Number || !(e.value.number > 0) ||
+                    !std::isfinite(e.value.number))
+                    throw Error(at + "metersPerUnit must be a positive number");
+                metersPerUnit = e.value.number;
+            }
+        }
+        m_metersPerUnit = metersPerUnit;
+        Mat4 yUpFromStage;
+        if (upAxis == "Z") yUpFromStage = rotation(0, -90);
+        double unitScale = 1;
+        if (!m_wholeScene && m_scene.metersPerUnit > 0) unitScale = metersPerUnit / m_scene.metersPerUnit;
+        m_worldFromStage = m_userWorldFromStage * scaling({unitScale, unitScale, unitScale}) * yUpFromStage;
+    }
+
+    void checkMetadata(const Prim& p) const {
+        for (const auto& e : p.metadata) {
+            auto comp = kCompositionMetadata.find(e.name);
+            if (comp != kCompositionMetadata.end())
+                fail(e.line, p, "\"" + e.name + "\": " + comp->second +
+                                    " (composition) are not supported");
+            if (!kPrimMetadata.count(e.name)) fail(e.line, p, "metadata \"" + e.name + "\" is not supported");
+            if (!e.listOp.empty() && e.name != "apiSchemas")
+                fail(e.line, p, "list edit \"" + e.listOp + " " + e.name + "\" is not supported");
+            if (e.name == "instanceable" &&
+                !(e.value.kind == Kind::Bool ? !e.value.boolean
+                                             : (e.value.kind == Kind::Number && e.value.number == 0)))
+                fail(e.line, p, "instanceable prims (instancing) are not supported");
+        }
+    }
+
+    static bool inactive(const Prim& p) {
+        for (const auto& e : p.metadata)
+            if (e.name == "active")
+                return e.value.kind == Kind::Bool ? !e.value.boolean
+                                                  : (e.value.kind == Kind::Number && e.value.number == 0);
+        return false;
+    }
+
+    void index(const Prim& p) {
+        if (inactive(p)) return;  // USD drops inactive prims and their subtrees
+        m_prims[p.path] = &p;
+        if (p.typeName == "Material") m_materialPrims.push_back(&p);
+        for (const auto& c : p.children) index(*c);
+    }
+
+    /// Attributes and relationships each prim type may carry (see docs/usd.md).
+    void checkProperties(const Prim& p) const {
+        const std::string& t = p.typeName;
+        const bool xformable = t == "Xform" || t == "Mesh" || t == "Camera";
+        for (const auto& u : p.unsupported) fail(u.line, p, u.construct + " is not supported");
+        for (const Attribute& a : p.attributes) {
+            if (a.timeSamples)
+                fail(a.line, p, "attribute \"" + a.name + "\" has time samples, which are not supported");
+            if (a.spline) fail(a.line, p, "attribute \"" + a.name + "\" has a spline, which is not supported");
+            const std::string& n = a.name;
+            const bool shading = t == "Material" || t == "Shader";
+            if (!a.connection.empty() && !shading)
+                fail(a.line, p, "attribute \"" + n + "\" has a connection, which is not supported");
+            if (n == "visibility" || n == "purpose") continue;
+            if (xformable && (startsWith(n, "xformOp:") || n == "xformOpOrder")) continue;
+            if (startsWith(n, "userProperties:")) continue;
+            if (a.custom && !startsWith(n, "dirclust:")) continue;
+            if (startsWith(n, "primvars:")) {
+                if (t == "Mesh") continue;
+                if (startsWith(n, "primvars:displayColor"))
+                    fail(a.line, p, "inherited primvars:displayColor is not supported (author it on the Mesh)");
+                continue;
+            }
+            static const std::set<std::string> mesh = {
+                "points", "faceVertexCounts", "faceVertexIndices", "orientation", "doubleSided",
+                "subdivisionScheme", "interpolateBoundary", "faceVaryingLinearInterpolation",
+                "triangleSubdivisionRule", "creaseIndices", "creaseLengths", "creaseSharpnesses",
+                "cornerIndices", "cornerSharpnesses", "holeIndices", "normals", "extent",
+                "velocities", "accelerations", "dirclust:subdivisionLevel"};
+            static const std::set<std::string> camera = {
+                "projection", "focalLength", "verticalAperture", "horizontalAperture",
+                "horizontalApertureOffset", "verticalApertureOffset", "clippingRange",
+                "clippingPlanes", "focusDistance", "fStop", "stereoRole", "shutter:open",
+                "shutter:close", "exposure", "dirclust:resolution"};
+            if (t == "Mesh" && mesh.count(n)) continue;
+            if (t == "Camera" && camera.count(n)) continue;
+            if (t == "Material" && (startsWith(n, "outputs:") || startsWith(n, "inputs:"))) continue;
+            if (t == "Shader" && (startsWith(n, "inputs:") || startsWith(n, "outputs:") ||
+                                  n == "info:id" || n == "info:implementationSource"))
+                continue;
+            fail(a.line, p, "attribute \"" + n + "\" is not supported on " +
+                                (t.empty() ? std::string("a typeless prim") : "a " + t));
+        }
+        for (const Relationship& r : p.relationships) {
+            if (r.name == "proxyPrim") continue;
+            if (r.custom) continue;
+            if (r.name == "material:binding" && t != "Material" && t != "Shader") {
+                if (r.listOp == "delete" || r.listOp == "reorder")
+                    fail(r.line, p, "list edit \"" + r.listOp + "\" on material:binding is not supported");
+                if (r.targets.size() > 1)
+                    fail(r.line, p, "material:binding has " + std::to_string(r.targets.size()) +
+                                        " targets (one Material is supported)");
+                continue;
+            }
+            if (startsWith(r.name, "material:binding"))
+                fail(r.line, p, "relationship \"" + r.name +
+                                    "\" is not supported (collection and purpose bindings)");
+            fail(r.line, p, "relationship \"" + r.name + "\" is not supported");
+        }
+    }
+
+    // ---- transforms ------------------------------------------------------------------------
+
+    /// localToParent from xformOpOrder; `reset` is set by !resetXformStack!.
+    Mat4 localTransform(const Prim& p, bool& reset) const {
+        reset = false;
+        Mat4 local;
+        const Attribute* order = valued(p, "xformOpOrder");
+        if (!order) return local;
+        const std::vector<std::string> ops = tokens(p, *order);
+        for (size_t i = 0; i < ops.size(); ++i) {
+            std::string name = ops[i];
+            if (name == "!resetXformStack!") {
+                if (i != 0) fail(order->line, p, "!resetXformStack! must come first in xformOpOrder");
+                reset = true;
+                continue;
+            }
+            bool invert = false;
+            if (startsWith(name, "!invert!")) {
+                invert = true;
+                name = name.substr(8);
+            }
+            if (!startsWith(name, "xformOp:"))
+                fail(order->line, p, "xformOpOrder entry \"" + ops[i] + "\" is not an xformOp");
+            const std::string rest = name.substr(8);
+            const std::string kind = rest.substr(0, rest.find(':'));
+            const Attribute* a = p.attribute(name);
+            if (!a || !a->hasValue)
+                fail(order->line, p, "xformOpOrder lists \"" + name + "\", which has no value");
+            Mat4 op;
+            if (kind == "translate") op = translation(vec3(p, *a));
+            else if (kind == "scale") op = scaling(vec3(p, *a));
+            else if (kind == "rotateXYZ") op = rotationXYZ(vec3(p, *a));
+            else if (kind == "transform") op = usdMatrix(p, *a);
+            else
+                fail(a->line, p, "xformOp \"" + name +
+                                     "\" is not supported (translate, rotateXYZ, scale and transform are)");
+            if (invert) {
+                Mat4 inv;
+                if (!op.inverse(inv)) fail(a->line, p, "!invert!" + name + " is singular");
+                op = inv;
+            }
+            local = local * op;
+        }
+        return local;
+    }
+
+    Mat4 usdMatrix(const Prim& p, const Attribute& a) const {
+        const Value& v = a.value;
+        Mat4 r;
+        bool ok = v.kind == Kind::Tuple && v.items.size() == 4;
+        for (size_t i = 0; ok && i < 4; ++i) {
+            const Value& row = v.items[i];
+            ok = row.kind == Kind::Tuple && row.items.size() == 4;
+            for (size_t j = 0; ok && j < 4; ++j) {
+                ok = row.items[j].kind == Kind::Number && std::isfinite(row.items[j].number);
+                if (ok) r.m[j][i] = row.items[j].number;  // transposed: USD is for row vectors
+            }
+        }
+        if (!ok) fail(a.line, p, a.name + " is not a 4x4 matrix of finite numbers");
+        return r;
+    }
+
+    // ---- the prim tree ---------------------------------------------------------------------
+
+    void walk(const Prim& p, const Mat4& parentWorld, bool visible) {
+        if (inactive(p)) return;
+        if (p.specifier == "over")
+            fail(p.line, p, "\"over\" prims (overrides) are not supported");
+        if (p.specifier == "class")
+            fail(p.line, p, "\"class\" prims (inheritance) are not supported");
+        if (!kSupportedTypes.count(p.typeName))
+            fail(p.line, p, "prim type \"" + p.typeName + "\" is not supported");
+        checkMetadata(p);
+        checkProperties(p);
+        if (const Attribute* a = valued(p, "visibility")) {
+            const std::string v = token(p, *a);
+            if (v == "invisible") visible = false;
+            else if (v != "inherited") fail(a->line, p, "visibility \"" + v + "\" is not a visibility");
+        }
+        if (const Attribute* a = valued(p, "purpose")) {
+            const std::string v = token(p, *a);
+            if (v == "proxy" || v == "guide") visible = false;  // not rendered
+            else if (v != "default" && v != "render")
+                fail(a->line, p, "purpose \"" + v + "\" is not a purpose");
+        }
+        Mat4 world = parentWorld;
+        if (p.typeName == "Xform" || p.typeName == "Mesh" || p.typeName == "Camera") {
+            bool reset = false;
+            const Mat4 local = localTransform(p, reset);
+            world = (reset ? m_worldFromStage : parentWorld) * local;
+            if (!world.isAffine()) fail(p.line, p, "projective transforms are not supported");
+        }
+        if (p.typeName == "Mesh" && visible) m_meshJobs.push_back({&p, world});
+        if (p.typeName == "Camera" && visible) m_cameraJobs.push_back({&p, world});
+        for (const auto& c : p.children) walk(*c, world, visible);
+    }
+
+    const Prim* lookup(const std::string& path) const {
+        auto it = m_prims.find(path);
+        return it == m_prims.end() ? nullptr : it->second;
+    }
+
+    /// The Material bound to a mesh: the nearest binding on it or an ancestor, unless an
+    /// ancestor's binding is marked strongerThanDescendants.
+    const Prim* boundMaterial(const Prim& mesh) const {
+        std::vector<const Prim*> chain;
+        for (const Prim* q = &mesh; q; q = q->parent) chain.push_back(q);
+        const Prim* owner = nullptr;
+        const Relationship* binding = nullptr;
+        for (auto it = chain.rbegin(); it != chain.rend(); ++it) {
+            const Relationship* r = (*it)->relationship("material:binding");
+            if (!r || !r->hasTargets || r->targets.empty()) continue;
+            bool stronger = false;
+            if (binding)
+                if (const Value* s = binding->meta("bindMaterialAs"))
+                    stronger = s->kind == Kind::String && s->text == "strongerThanDescendants";
+            if (!stronger) binding = r, owner = *it;
+        }
+        if (!binding) return nullptr;
+        const std::string path = usda::resolvePath(owner->path, binding->targets[0]);
+        const Prim* m = lookup(path);
+        if (!m)
+            fail(binding->line, *owner, "material:binding target <" + binding->targets[0] +
+                                            "> does not exist");
+        if (m->typeName != "Material")
+            fail(binding->line, *owner, "material:binding target <" + path + "> is a " +
+                                            (m->typeName.empty() ? std::string("typeless prim")
+                                                                 : m->typeName) +
+                                            ", not a Material");
+        return m;
+    }
+
+    // ---- materials -------------------------------------------------------------------------
+
+    /// The value of a shader input, following a connection to the Material's interface.
+    const Attribute* shaderInput(const Prim& shader, const std::string& name) const {
+        const Attribute* a = shader.attribute(name);
+        if (!a) return nullptr;
+        if (a->connection.empty()) return a->hasValue ? a : nullptr;
+        const std::string target = usda::resolvePath(shader.path, a->connection);
+        const size_t dot = target.rfind('.');
+        const Prim* source = dot == std::string::npos ? nullptr : lookup(target.substr(0, dot));
+        const std::string property = dot == std::string::npos ? std::string() : target.substr(dot + 1);
+        if (source && source->typeName == "Material" && startsWith(property, "inputs:")) {
+            const Attribute* s = source->attribute(property);
+            if (s && s->hasValue && s->connection.empty()) return s;
+        }
+        fail(a->line, shader, name + " is connected to <" + a->connection +
+                                  ">: textures and shading networks are not supported");
+    }
+
+    Material readMaterial(const Prim& material) {
+        const Attribute* surface = material.attribute("outputs:surface");
+        if (!surface || surface->connection.empty())
+            fail(material.line, material,
+                 "Material has no outputs:surface connection to a UsdPreviewSurface shader");
+        const std::string target = usda::resolvePath(material.path, surface->connection);
+        const size_t dot = target.rfind('.');
+        const Prim* shader = dot == std::string::npos ? nullptr : lookup(target.substr(0, dot));
+        if (!shader || shader->typeName != "Shader")
+            fail(surface->line, material, "outputs:surface is connected to <" + surface->connection +
+                                              ">, which is not a Shader");
+        if (target.substr(dot + 1) != "outputs:surface")
+            fail(surface->line, material, "outputs:surface is connected to <" + surface->connection +
+                                              ">, not to a shader's outputs:surface");
+        const Attribute* id = valued(*shader, "info:id");
+        if (!id) fail(shader->line, *shader, "Shader has no info:id (UsdPreviewSurface is supported)");
+        if (token(*shader, *id) != "UsdPreviewSurface")
+            fail(id->line, *shader, "shader info:id \"" + id->value.text +
+                                        "\" is not supported (UsdPreviewSurface is)");
+        if (const Attribute* src = valued(*shader, "info:implementationSource"))
+            if (token(*shader, *src) != "id")
+                fail(src->line, *shader, "info:implementationSource \"" + src->value.text +
+                                             "\" is not supported (\"id\" is)");
+
+        static const std::set<std::string> used = {
+            "inputs:diffuseColor", "inputs:emissiveColor", "inputs:useSpecularWorkflow",
+            "inputs:specularColor", "inputs:metallic", "inputs:roughness"};
+        // Inputs with no counterpart in the solver, and the values at which ignoring them
+        // loses nothing.
+        static const std::map<std::string, double> ignored = {
+            {"inputs:opacity", 1},   {"inputs:opacityThreshold", 0}, {"inputs:ior", 1.5},
+            {"inputs:clearcoat", 0}, {"inputs:clearcoatRoughness", 0.01},
+            {"inputs:displacement", 0}, {"inputs:occlusion", 1}};
+        for (const Attribute& a : shader->attributes) {
+            if (!startsWith(a.name, "inputs:")) continue;
+            if (used.count(a.name)) continue;
+            if (a.name == "inputs:normal" || a.name == "inputs:opacityMode") {
+                if (!a.connection.empty()) shaderInput(*shader, a.name);  // rejects textures
+                continue;
+            }
+            auto it = ignored.find(a.name);
+            if (it == ignored.end())
+                fail(a.line, *shader, "\"" + a.name + "\" is not a UsdPreviewSurface input");
+            if (const Attribute* v = shaderInput(*shader, a.name)) {
+                const double value = finiteNumber(*shader, *v);
+                if (value != it->second)
+                    m_scene.warnings.push_back(where(a.line, *shader) + ": " + a.name + " = " +
+                                               fmt(value) + " is ignored (dirclust has no " +
+                                               a.name.substr(7) + ")");
+            }
+        }
+
+        auto color = [&](const char* name, Rgb fallback, double maxValue) {
+            const Attribute* a = shaderInput(*shader, name);
+            if (!a) return fallback;
+            const Vec3 c = vec3(*shader, *a);
+            for (int i = 0; i < 3; ++i) {
+                if (c[i] < 0) fail(a->line, *shader, std::string(name) + " = " + fmt(c) + " is negative");
+                if (c[i] > maxValue)
+                    fail(a->line, *shader, std::string(name) + " = " + fmt(c) + " is above " + fmt(maxValue));
+            }
+            return Rgb{c.x, c.y, c.z};
+        };
+        auto scalar = [&](const char* name, double fallback, double lo, double hi) {
+            const Attribute* a = shaderInput(*shader, name);
+            if (!a) return fallback;
+            const double v = finiteNumber(*shader, *a);
+            if (v < lo || v > hi)
+                fail(a->line, *shader, std::string(name) + " = " + fmt(v) + " is outside [" +
+                                           fmt(lo) + ", " + fmt(hi) + "]");
+            return v;
+        };
+        const Rgb diffuseColor = color("inputs:diffuseColor", Rgb(0.18), 1.0);
+        const Rgb emissive = color("inputs:emissiveColor", Rgb(0.0), HUGE_VAL);
+        const Rgb specularColor = color("inputs:specularColor", Rgb(0.0), 1.0);
+        const double useSpecular = scalar("inputs:useSpecularWorkflow", 0, 0, 1);
+        const double metallic = scalar("inputs:metallic", 0, 0, 1);
+        const double roughness = scalar("inputs:roughness", 0.5, 0, 1);
+
+        // The mapping of docs/usd.md: the specular workflow takes specularColor as k_s and
+        // layers the diffuse under it (k_d = diffuseColor (1 - k_s)); the metallic workflow
+        // splits diffuseColor into k_d = (1 - metallic) diffuseColor and
+        // k_s = metallic diffuseColor (the 4% dielectric reflection is dropped so that plain
+        // materials stay Lambertian, DESIGN 2.10).
+        Material m;
+        m.emission = emissive;
+        Rgb ks, kd;
+        if (useSpecular == 1) {
+            ks = specularColor;
+            kd = Rgb{diffuseColor.r * (1 - ks.r), diffuseColor.g * (1 - ks.g), diffuseColor.b * (1 - ks.b)};
+        } else {
+            ks = diffuseColor * metallic;
+            kd = diffuseColor * (1 - metallic);
+        }
+        m.diffuse = kd;
+        if (!ks.isBlack()) {
+            m.model = BrdfModel::Phong;
+            m.specular = ks;
+            const double r4 = std::pow(roughness, 4);
+            m.exponent = r4 > 0 ? std::min(kMaxPhongExponent, std::max(0.0, 0.5 / r4 - 0.5))
+                                : kMaxPhongExponent;
+        }
+        return m;
+    }
+
+    /// Scene materials for every Material prim (document order), one per sidedness its
+    /// meshes use; then displayColor and default materials in the order meshes need them.
+    void buildMaterials() {
+        for (const MeshJob& job : m_meshJobs) {
+            const Prim& mesh = *job.prim;
+            const Attribute* ds = valued(mesh, "doubleSided");
+            const bool twoSided = ds && boolean(mesh, *ds);
+            if (const Prim* m = boundMaterial(mesh)) {
+                MaterialUse& use = m_uses[m];
+                (twoSided ? use.twoSided : use.oneSided) = true;
+            }
+        }
+        const std::vector<std::string> names = uniqueNames(m_materialPrims);
+        for (size_t i = 0; i < m_materialPrims.size(); ++i) {
+            const Prim* prim = m_materialPrims[i];
+            Material base = readMaterial(*prim);
+            MaterialUse& use = m_uses[prim];
+            const bool both = use.oneSided && use.twoSided;
+            const std::string name = scoped(names[i]);
+            if (use.oneSided || !use.twoSided) {
+                Material m = base;
+                m.name = name;
+                m.twoSided = false;
+                m_materialIndex[{prim, false}] = uint32_t(m_scene.materials.size());
+                m_scene.materials.push_back(m);
+            }
+            if (use.twoSided) {
+                Material m = base;
+                m.name = both ? name + "_two_sided" : name;
+                m.twoSided = true;
+                m_materialIndex[{prim, true}] = uint32_t(m_scene.materials.size());
+                m_scene.materials.push_back(m);
+            }
+        }
+    }
+
+    uint32_t fallbackMaterial(const Prim& mesh, bool twoSided) {
+        Rgb c(0.5);  // dirclust's default reflectance when a mesh has neither
+        bool colored = false;
+        if (const Attribute* a = valued(mesh, "primvars:displayColor")) {
+            const std::vector<double> v = tuples(mesh, *a, 3);
+            if (v.empty()) fail(a->line, mesh, "primvars:displayColor is empty");
+            for (size_t i = 3; i < v.size(); ++i)
+                if (v[i] != v[i % 3])
+                    fail(a->line, mesh, "primvars:displayColor varies over the mesh (interpolation \"" +
+                                            interpolation(mesh, *a, "constant") +
+                                            "\"); one colour per mesh is supported");
+            c = Rgb{v[0], v[1], v[2]};
+            for (int i = 0; i < 3; ++i)
+                if (c[i] < 0 || c[i] > 1)
+                    fail(a->line, mesh, "primvars:displayColor = (" + fmt(c.r) + ", " + fmt(c.g) +
+                                            ", " + fmt(c.b) + ") is outside [0, 1]");
+            colored = true;
+        }
+        const auto key = std::make_tuple(c.r, c.g, c.b, twoSided);
+        auto it = m_fallbackIndex.find(key);
+        if (it != m_fallbackIndex.end()) return it->second;
+        Material m;
+        m.diffuse = c;
+        m.twoSided = twoSided;
+        m.name = colored ? scoped("displayColor_" + std::to_string(m_displayColorCount++))
+                         : scoped(twoSided ? "default_two_sided" : "default");
+        const uint32_t index = uint32_t(m_scene.materials.size());
+        m_scene.materials.push_back(m);
+        m_fallbackIndex[key] = index;
+        return index;
+    }
+
+    // ---- meshes ----------------------------------------------------------------------------
+
+    /// Prim names, or prim paths (without the leading '/') where names collide.
+    static std::vector<std::string> uniqueNames(const std::vector<const Prim*>& prims) {
+        std::map<std::string, int> count;
+        for (const Prim* p : prims) ++count[p->name];
+        std::vector<std::string> out;
+        for (const Prim* p : prims) out.push_back(count[p->name] > 1 ? p->path.substr(1) : p->name);
+        return out;
+    }
+    std::string scoped(const std::string& name) const {
+        return m_prefix.empty() ? name : m_prefix + "/" + name;
+    }
+
+    struct Uvs {
+        std::vector<Vec2> values;
+        std::vector<uint32_t> cornerIndex;  ///< per face-vertex
+    };
+
+    /// primvars:st as per-corner indices into values.
+    std::optional<Uvs> readUvs(const Prim& mesh, const std::vector<int64_t>& faceIndices,
+                               size_t pointCount) const {
+        const Attribute* a = valued(mesh, "primvars:st");
+        if (!a) return std::nullopt;
+        Uvs uv;
+        const std::vector<double> flat = tuples(mesh, *a, 2);
+        for (size_t i = 0; i + 1 < flat.size(); i += 2) uv.values.push_back({flat[i], flat[i + 1]});
+        std::vector<int64_t> indices;
+        const Attribute* ia = valued(mesh, "primvars:st:indices");
+        if (ia) {
+            indices = integers(mesh, *ia);
+            for (size_t i = 0; i < indices.size(); ++i)
+                if (indices[i] < 0 || size_t(indices[i]) >= uv.values.size())
+                    fail(ia->line, mesh, "primvars:st:indices[" + std::to_string(i) + "] = " +
+                                             std::to_string(indices[i]) + " is out of range (" +
+                                             std::to_string(uv.values.size()) + " values)");
+        }
+        const size_t elements = ia ? indices.size() : uv.values.size();
+        auto element = [&](size_t i) { return uint32_t(ia ? indices[i] : int64_t(i)); };
+        const std::string interp = interpolation(mesh, *a, "constant");
+        if (interp == "faceVarying") {
+            if (elements != faceIndices.size())
+                fail(a->line, mesh, "primvars:st (faceVarying) has " + std::to_string(elements) +
+                                        " elements for " + std::to_string(faceIndices.size()) +
+                                        " face vertices");
+            for (size_t i = 0; i < faceIndices.size(); ++i) uv.cornerIndex.push_back(element(i));
+        } else if (interp == "vertex" || interp == "varying") {
+            if (elements != pointCount)
+                fail(a->line, mesh, "primvars:st (" + interp + ") has " + std::to_string(elements) +
+                                        " elements for " + std::to_string(pointCount) + " points");
+            for (int64_t v : faceIndices) uv.cornerIndex.push_back(element(size_t(v)));
+        } else {
+            fail(a->line, mesh, "primvars:st interpolation \"" + interp +
+                                    "\" is not supported (faceVarying, vertex and varying are)");
+        }
+        return uv;
+    }
+
+    void buildMeshes() {
+        std::vector<const Prim*> prims;
+        for (const auto& j : m_meshJobs) prims.push_back(j.prim);
+        const std::vector<std::string> names = uniqueNames(prims);
+        for (size_t i = 0; i < m_meshJobs.size(); ++i) buildMesh(m_meshJobs[i], names[i]);
+    }
+
+    void buildMesh(const MeshJob& job, const std::string& name);
+
+    void buildCamera();
+
+    std::filesystem::path m_path;
+    std::string m_file;
+    Scene& m_scene;
+    std::string m_prefix;
+    Mat4 m_userWorldFromStage;
+    bool m_wholeScene;
+    usda::Layer m_layer;
+    double m_metersPerUnit = 1;
+    Mat4 m_worldFromStage;
+    std::map<std::string, const Prim*> m_prims;
+    std::vector<const Prim*> m_materialPrims;
+    std::vector<MeshJob> m_meshJobs;
+    std::vector<CameraJob> m_cameraJobs;
+    std::map<const Prim*, MaterialUse> m_uses;
+    std::map<std::pair<const Prim*, bool>, uint32_t> m_materialIndex;
+    std::map<std::tuple<double, double, double, bool>, uint32_t> m_fallbackIndex;
+    int m_displayColorCount = 0;
+
+public:
+    double metersPerUnit() const { return m_metersPerUnit; }
+};
+
+void StageReader::buildMesh(const MeshJob& job, const std::string& name) {
+    const Prim& mesh = *job.prim;
+    const Attribute* pointsAttr = valued(mesh, "points");
+    const Attribute* countsAttr = valued(mesh, "faceVertexCounts");
+    const Attribute* indicesAttr = valued(mesh, "faceVertexIndices");
+    if (!pointsAttr) fail(mesh.line, mesh, "Mesh has no points");
+    if (!countsAttr) fail(mesh.line, mesh, "Mesh has no faceVertexCounts");
+    if (!indicesAttr) fail(mesh.line, mesh, "Mesh has no faceVertexIndices");
+    const std::vector<double> flat = tuples(mesh, *pointsAttr, 3);
+    const std::vector<int64_t> counts = integers(mesh, *countsAttr);
+    const std::vector<int64_t> indices = integers(mesh, *indicesAttr);
+    const size_t pointCount = flat.size() / 3;
+    size_t total = 0;
+    for (size_t f = 0; f < counts.size(); ++f) {
+        if (counts[f] < 3)
+            fail(countsAttr->line, mesh, "face " + std::to_string(f) + " has " +
+                                             std::to_string(counts[f]) + " vertices (at least 3 are needed)");
+        total += size_t(counts[f]);
+    }
+    if (total != indices.size())
+        fail(indicesAttr->line, mesh, "faceVertexIndices has " + std::to_string(indices.size()) +
+                                          " entries but faceVertexCounts adds up to " + std::to_string(total));
+    for (size_t i = 0; i < indices.size(); ++i)
+        if (indices[i] < 0 || size_t(indices[i]) >= pointCount)
+            fail(indicesAttr->line, mesh, "faceVertexIndices[" + std::to_string(i) + "] = " +
+                                              std::to_string(indices[i]) + " is out of range (" +
+                                              std::to_string(pointCount) + " points)");
+    if (counts.empty()) {
+        m_scene.warnings.push_back(where(mesh.line, mesh) + ": Mesh has no faces and is skipped");
+        return;
+    }
+
+    std::vector<bool> hole(counts.size(), false);
+    size_t holeCount = 0;
+    if (const Attribute* a = valued(mesh, "holeIndices"))
+        for (int64_t h : integers(mesh, *a)) {
+            if (h < 0 || size_t(h) >= counts.size())
+                fail(a->line, mesh, "holeIndices lists face " + std::to_string(h) + " of " +
+                                        std::to_string(counts.size()));
+            if (!hole[size_t(h)]) ++holeCount;
+            hole[size_t(h)] = true;
+        }
+
+    bool leftHanded = false;
+    if (const Attribute* a = valued(mesh, "orientation")) {
+        const std::string o = token(mesh, *a);
+        if (o != "rightHanded" && o != "leftHanded")
+            fail(a->line, mesh, "orientation \"" + o + "\" is not rightHanded or leftHanded");
+        leftHanded = o == "leftHanded";
+    }
+    const Attribute* dsAttr = valued(mesh, "doubleSided");
+    const bool twoSided = dsAttr && boolean(mesh, *dsAttr);
+    std::string scheme = "catmullClark";  // the USD default
+    const Attribute* schemeAttr = valued(mesh, "subdivisionScheme");
+    if (schemeAttr) scheme = token(mesh, *schemeAttr);
+    if (scheme != "catmullClark" && scheme != "loop" && scheme != "bilinear" && scheme != "none")
+        fail(schemeAttr->line, mesh, "subdivisionScheme \"" + scheme +
+                                         "\" is not supported (catmullClark, loop, bilinear, none are)");
+    const std::optional<Uvs> uvs = readUvs(mesh, indices, pointCount);
+
+    const Mat4& world = job.world;
+    const bool flip = leftHanded != (world.det3() < 0);
+    if (!(std::abs(world.det3()) > 0)) fail(mesh.line, mesh, "the Mesh's transform is singular");
+
+    Object object;
+    object.name = scoped(name);
+    const Prim* bound = boundMaterial(mesh);
+    object.material = bound ? m_materialIndex.at({bound, twoSided}) : fallbackMaterial(mesh, twoSided);
+
+    // Kept faces (holes removed), wound for the front side.
+    std::vector<std::vector<uint32_t>> faces, faceUvs;
+    std::vector<size_t> sourceFace;
+    size_t corner = 0;
+    for (size_t f = 0; f < counts.size(); ++f) {
+        const size_t n = size_t(counts[f]);
+        if (!hole[f]) {
+            std::vector<uint32_t> face(n), faceUv;
+            for (size_t j = 0; j < n; ++j) face[j] = uint32_t(indices[corner + j]);
+            if (uvs)
+                for (size_t j = 0; j < n; ++j) faceUv.push_back(uvs->cornerIndex[corner + j]);
+            if (flip) {
+                std::reverse(face.begin() + 1, face.end());
+                if (uvs) std::reverse(faceUv.begin() + 1, faceUv.end());
+            }
+            faces.push_back(std::move(face));
+            faceUvs.push_back(std::move(faceUv));
+            sourceFace.push_back(f);
+        }
+        corner += n;
+    }
+
+    std::vector<Vec3> points(pointCount);
+    for (size_t i = 0; i < pointCount; ++i)
+        points[i] = world.point({flat[3 * i], flat[3 * i + 1], flat[3 * i + 2]});
+
+    if (scheme == "none") {
+        object.positions = std::move(points);
+        if (uvs) object.uvs = uvs->values;
+        uint32_t skipped = 0;
+        for (size_t f = 0; f < faces.size(); ++f)
+            skipped += appendPolygon(object, faces[f], uint32_t(f), uvs ? &faceUvs[f] : nullptr);
+        object.polygonCount = uint32_t(faces.size());
+        m_scene.skippedDegenerateFaces += skipped;
+        m_scene.objects.push_back(std::move(object));
+        return;
+    }
+
+    // A subdivision surface: the cage without holes and without unused points.
+    SubdivisionSource src;
+    src.scheme = scheme == "catmullClark" ? "catmull-clark" : scheme;
+    src.level = kDefaultUsdSubdivisionLevel;
+    if (const Attribute* a = valued(mesh, "dirclust:subdivisionLevel")) src.level = int(integer(mesh, *a));
+    src.boundary = "edge-and-corner";  // the USD default
+    if (const Attribute* a = valued(mesh, "interpolateBoundary")) {
+        const std::string b = token(mesh, *a);
+        if (b == "edgeOnly") src.boundary = "edge-only";
+        else if (b != "edgeAndCorner")
+            fail(a->line, mesh, "interpolateBoundary \"" + b +
+                                    "\" is not supported (edgeAndCorner, edgeOnly are)");
+    }
+    if (const Attribute* a = valued(mesh, "triangleSubdivisionRule")) {
+        const std::string r = token(mesh, *a);
+        if (r != "catmullClark")
+            fail(a->line, mesh, "triangleSubdivisionRule \"" + r + "\" is not supported (catmullClark is)");
+    }
+    if (const Attribute* a = valued(mesh, "faceVaryingLinearInterpolation")) {
+        static const std::set<std::string> valid = {"none", "cornersOnly", "cornersPlus1",
+                                                    "cornersPlus2", "boundaries", "all"};
+        if (!valid.count(token(mesh, *a)))
+            fail(a->line, mesh, "faceVaryingLinearInterpolation \"" + a->value.text + "\" is not valid");
+        // Lightmap UVs are always refined bilinearly (subdivision_internal.h).
+    }
+    // Unused points are dropped, keeping the order (and numbering, when all are used).
+    std::vector<int64_t> remap(pointCount, -1);
+    for (const auto& face : faces)
+        for (uint32_t v : face) remap[v] = 0;
+    for (size_t v = 0; v < pointCount; ++v)
+        if (remap[v] == 0) {
+            remap[v] = int64_t(src.cagePositions.size());
+            src.cagePositions.push_back(points[v]);
+        }
+    for (auto& face : faces)
+        for (auto& v : face) v = uint32_t(remap[v]);
+    src.cageFaces = faces;
+
+    // Creases: chains of creaseLengths[i] vertices, one sharpness per chain or per edge.
+    const Attribute* ci = valued(mesh, "creaseIndices");
+    const Attribute* cl = valued(mesh, "creaseLengths");
+    const Attribute* cs = valued(mesh, "creaseSharpnesses");
+    if (ci || cl || cs) {
+        if (!ci || !cl || !cs)
+            fail((ci ? ci : cl ? cl : cs)->line, mesh,
+                 "creaseIndices, creaseLengths and creaseSharpnesses must be given together");
+        const std::vector<int64_t> cIdx = integers(mesh, *ci), cLen = integers(mesh, *cl);
+        const std::vector<double> cSharp = numbers(mesh, *cs);
+        size_t sum = 0, edges = 0;
+        for (size_t i = 0; i < cLen.size(); ++i) {
+            if (cLen[i] < 2)
+                fail(cl->line, mesh, "creaseLengths[" + std::to_string(i) + "] = " +
+                                         std::to_string(cLen[i]) + " (a crease needs 2 vertices or more)");
+            sum += size_t(cLen[i]);
+            edges += size_t(cLen[i]) - 1;
+        }
+        if (sum != cIdx.size())
+            fail(ci->line, mesh, "creaseIndices has " + std::to_string(cIdx.size()) +
+                                     " entries but creaseLengths adds up to " + std::to_string(sum));
+        const bool perEdge = cSharp.size() == edges && cSharp.size() != cLen.size();
+        if (cSharp.size() != cLen.size() && !perEdge)
+            fail(cs->line, mesh, "creaseSharpnesses has " + std::to_string(cSharp.size()) +
+                                     " entries for " + std::to_string(cLen.size()) + " creases (" +
+                                     std::to_string(edges) + " edges)");
+        size_t at = 0, edge = 0;
+        for (size_t i = 0; i < cLen.size(); ++i) {
+            for (int64_t k = 0; k + 1 < cLen[i]; ++k, ++edge) {
+                const int64_t a = cIdx[at + size_t(k)], b = cIdx[at + size_t(k) + 1];
+                for (int64_t v : {a, b})
+                    if (v < 0 || size_t(v) >= pointCount)
+                        fail(ci->line, mesh, "creaseIndices lists point " + std::to_string(v) +
+                                                 " of " + std::to_string(pointCount));
+                if (remap[size_t(a)] < 0 || remap[size_t(b)] < 0) continue;  // on holes only
+                src.creases.push_back({double(remap[size_t(a)]), double(remap[size_t(b)]),
+                                       perEdge ? cSharp[edge] : cSharp[i]});
+            }
+            at += size_t(cLen[i]);
+        }
+    }
+    const Attribute* ki = valued(mesh, "cornerIndices");
+    const Attribute* ks = valued(mesh, "cornerSharpnesses");
+    if (ki || ks) {
+        if (!ki || !ks)
+            fail((ki ? ki : ks)->line, mesh, "cornerIndices and cornerSharpnesses must be given together");
+        const std::vector<int64_t> kIdx = integers(mesh, *ki);
+        const std::vector<double> kSharp = numbers(mesh, *ks);
+        if (kIdx.size() != kSharp.size())
+            fail(ks->line, mesh, "cornerSharpnesses has " + std::to_string(kSharp.size()) +
+                                     " entries for " + std::to_string(kIdx.size()) + " cornerIndices");
+        for (size_t i = 0; i < kIdx.size(); ++i) {
+            if (kIdx[i] < 0 || size_t(kIdx[i]) >= pointCount)
+                fail(ki->line, mesh, "cornerIndices lists point " + std::to_string(kIdx[i]) + " of " +
+                                         std::to_string(pointCount));
+            if (remap[size_t(kIdx[i])] >= 0) src.corners.push_back({double(remap[size_t(kIdx[i])]), kSharp[i]});
+        }
+    }
+
+    object.subdivision = std::move(src);
+    detail::CageUvs cageUvs;
+    if (uvs) {
+        cageUvs.values = uvs->values;
+        cageUvs.faceCorners = faceUvs;
+    }
+    try {
+        detail::refineSubdivision(object, where(mesh.line, mesh), uvs ? &cageUvs : nullptr);
+    } catch (const Error& e) {
+        if (holeCount == 0) throw;
+        throw Error(std::string(e.what()) + " (faces are numbered without the " +
+                    std::to_string(holeCount) + " holeIndices faces)");
+    }
+    m_scene.objects.push_back(std::move(object));
+}
+
+void StageReader::buildCamera() {
+    for (size_t i = 0; i < m_cameraJobs.size(); ++i) {
+        const Prim& cam = *m_cameraJobs[i].prim;
+        const Mat4& world = m_cameraJobs[i].world;
+        auto positive = [&](const char* name, double fallback) {
+            const Attribute* a = valued(cam, name);
+            if (!a) return fallback;
+            const double v = finiteNumber(cam, *a);
+            if (!(v > 0)) fail(a->line, cam, std::string(name) + " = " + fmt(v) + " is not positive");
+            return v;
+        };
+        if (const Attribute* a = valued(cam, "projection")) {
+            const std::string p = token(cam, *a);
+            if (p != "perspective")
+                fail(a->line, cam, "projection \"" + p + "\" is not supported (perspective is)");
+        }
+        for (const char* offset : {"horizontalApertureOffset", "verticalApertureOffset"})
+            if (const Attribute* a = valued(cam, offset))
+                if (finiteNumber(cam, *a) != 0)
+                    fail(a->line, cam, std::string(offset) + " = " + fmt(a->value.number) +
+                                           " is not supported (off-axis cameras)");
+        // USD's fallbacks: a 50 mm lens on a 35 mm academy aperture.
+        const double focal = positive("focalLength", 50);
+        const double vAperture = positive("verticalAperture", 15.2908);
+        const double hAperture = positive("horizontalAperture", 20.955);
+        double focusDistance = 0;
+        if (const Attribute* a = valued(cam, "focusDistance")) focusDistance = finiteNumber(cam, *a);
+        Camera c;
+        c.vfovDeg = 2 * std::atan(vAperture / (2 * focal)) * 180 / kPi;
+        c.height = 256;
+        c.width = std::max(1, int(std::lround(256 * hAperture / vAperture)));
+        if (const Attribute* a = valued(cam, "dirclust:resolution")) {
+            const Value& v = a->value;
+            bool ok = v.kind == Kind::Tuple && v.items.size() == 2;
+            for (size_t k = 0; ok && k < 2; ++k)
+                ok = v.items[k].kind == Kind::Number && v.items[k].number >= 1 &&
+                     v.items[k].number <= 65536 && v.items[k].number == std::floor(v.items[k].number);
+            if (!ok) fail(a->line, cam, "dirclust:resolution must be (width, height) in 1..65536");
+            c.width = int(v.items[0].number);
+            c.height = int(v.items[1].number);
+        }
+        const Vec3 back = world.vector({0, 0, 1});
+        const Vec3 forward = normalize(-back);
+        Vec3 up = world.vector({0, 1, 0});
+        up = normalize(up - forward * dot(up, forward));
+        if (!(length(forward) > 0) || !(length(up) > 0))
+            fail(cam.line, cam, "the Camera's transform is singular");
+        c.eye = world.point({0, 0, 0});
+        c.target = c.eye + forward * (focusDistance > 0 ? focusDistance * length(back) : 1.0);
+        c.up = up;
+        if (!m_wholeScene) {
+            m_scene.warnings.push_back(where(cam.line, cam) +
+                                       ": Camera ignored (a usd object contributes geometry only)");
+        } else if (m_scene.camera) {
+            m_scene.warnings.push_back(where(cam.line, cam) +
+                                       ": Camera ignored (the stage's first camera is used)");
+        } else {
+            m_scene.camera = c;
+        }
+    }
+}
+
+Mat4 matrixFromRowMajor(const double* m) {
+    Mat4 r;
+    if (!m) return r;
+    for (int i = 0; i < 4; ++i)
+        for (int j = 0; j < 4; ++j) r.m[i][j] = m[4 * i + j];
+    return r;
+}
+
+std::string unitName(double metersPerUnit) {
+    static const std::pair<double, const char*> known[] = {
+        {1, "m"}, {0.01, "cm"}, {0.001, "mm"}, {1000, "km"}, {0.0254, "in"}, {0.3048, "ft"}};
+    for (const auto& [mpu, name] : known)
+        if (std::abs(metersPerUnit - mpu) <= 1e-9 * mpu) return name;
+    return fmt(metersPerUnit) + " m";
+}
+
+}  // namespace
+
+Scene loadUsdScene(const std::filesystem::path& path) {
+    Scene scene;
+    scene.path = path.string();
+    StageReader reader(path, scene, "", Mat4(), true);
+    reader.read();
+    scene.metersPerUnit = reader.metersPerUnit();
+    scene.unit = unitName(scene.metersPerUnit);
+    return scene;
+}
+
+void appendUsdStage(Scene& scene, const std::filesystem::path& path, const std::string& prefix,
+                    const double* worldFromStage) {
+    const Mat4 m = matrixFromRowMajor(worldFromStage);
+    // A stage that fails leaves the scene as it was.
+    const size_t objects = scene.objects.size(), materials = scene.materials.size(),
+                 warnings = scene.warnings.size();
+    const uint32_t skipped = scene.skippedDegenerateFaces;
+    try {
+        StageReader reader(path, scene, prefix, m, false);
+        reader.read();
+    } catch (...) {
+        scene.objects.resize(objects);
+        scene.materials.resize(materials);
+        scene.warnings.resize(warnings);
+        scene.skippedDegenerateFaces = skipped;
+        throw;
+    }
+}
+
+}  // namespace dirclust::io

@@ -1,0 +1,789 @@
+// USD input and output: one hand-written stage per construct of the subset (tests/data/usd),
+// a test asserting the message of every rejected construct, and the round trip
+// Scene -> writeUsda -> loadUsdScene.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "dirclust/error.h"
+#include "dirclust/io/scene_io.h"
+#include "dirclust/io/subdivision.h"
+#include "dirclust/io/usd.h"
+
+namespace dirclust::io {
+namespace {
+
+const std::string kData = std::string(DIRCLUST_TEST_DATA_DIR) + "/usd/";
+
+Scene load(const std::string& name) { return loadUsdScene(kData + name); }
+
+const Object& objectNamed(const Scene& s, const std::string& name) {
+    for (const Object& o : s.objects)
+        if (o.name == name) return o;
+    throw std::runtime_error("no object " + name);
+}
+const Material& materialOf(const Scene& s, const std::string& object) {
+    return s.materials.at(objectNamed(s, object).material);
+}
+
+void expectNear(const Vec3& a, const Vec3& b, double tol, const std::string& what) {
+    EXPECT_NEAR(a.x, b.x, tol) << what;
+    EXPECT_NEAR(a.y, b.y, tol) << what;
+    EXPECT_NEAR(a.z, b.z, tol) << what;
+}
+void expectNear(const Rgb& a, const Rgb& b, double tol, const std::string& what) {
+    EXPECT_NEAR(a.r, b.r, tol) << what;
+    EXPECT_NEAR(a.g, b.g, tol) << what;
+    EXPECT_NEAR(a.b, b.b, tol) << what;
+}
+
+std::filesystem::path tempFile(const std::string& name, const std::string& text) {
+    const auto dir = std::filesystem::path(testing::TempDir()) / "dirclust_usd_test";
+    std::filesystem::create_directories(dir);
+    const auto path = dir / name;
+    std::ofstream(path) << text;
+    return path;
+}
+
+// ---- the constructs of the subset ------------------------------------------------------------
+
+TEST(UsdReader, ZUpStageIsRotatedToYUpAndKeepsItsUnit) {
+    const Scene s = load("z_up_stage.usda");
+    EXPECT_DOUBLE_EQ(s.metersPerUnit, 0.01);
+    EXPECT_EQ(s.unit, "cm");
+    ASSERT_EQ(s.objects.size(), 2u);
+    const Object& floor = objectNamed(s, "Floor");
+    ASSERT_EQ(floor.faces.size(), 1u);
+    EXPECT_EQ(floor.faces[0].count, 4);
+    // (x, y, z) Z-up -> (x, z, -y) Y-up; the floor faces up (+y).
+    expectNear(floor.positions[2], {100, 0, -200}, 1e-12, "floor corner");
+    expectNear(faceNormal(floor, floor.faces[0]), {0, 1, 0}, 1e-12, "floor normal");
+    EXPECT_NEAR(faceArea(floor, floor.faces[0]), 20000, 1e-9);
+    const Object& post = objectNamed(s, "Post");
+    expectNear(post.positions[2], {50, 30, 0}, 1e-12, "post top");
+}
+
+TEST(UsdReader, NestedTransformsComposeOuterOpFirst) {
+    const Scene s = load("nested_transforms.usda");
+    // Parent T(10,0,0) * Child T(0,1,0) T(pivot) Ry(90) S(2) T(pivot)^-1 * Tri T(0,0,3).
+    const Object& tri = objectNamed(s, "Tri");
+    expectNear(tri.positions[0], {17, 1, 0}, 1e-12, "tri 0");
+    expectNear(tri.positions[1], {17, 1, -2}, 1e-12, "tri 1");
+    expectNear(tri.positions[2], {17, 3, 0}, 1e-12, "tri 2");
+    // A rotation keeps the front side: +z rotated by Ry(90) is +x.
+    expectNear(faceNormal(tri, tri.faces[0]), {1, 0, 0}, 1e-12, "tri normal");
+    const Object& reset = objectNamed(s, "Reset");
+    expectNear(reset.positions[1], {1, 0, -5}, 1e-12, "reset");
+    // A mirror moves the points and keeps the normal the mirrored geometry has.
+    const Object& mirrored = objectNamed(s, "Mirrored");
+    expectNear(mirrored.positions[1], {9, 0, 0}, 1e-12, "mirrored");
+    expectNear(faceNormal(mirrored, mirrored.faces[0]), {0, 0, 1}, 1e-12, "mirrored normal");
+}
+
+TEST(UsdReader, UnspecifiedSchemeIsCatmullClarkThroughOpenSubdiv) {
+    const Scene s = load("default_subdivision.usda");
+    const Object& blob = objectNamed(s, "Blob");
+    ASSERT_TRUE(blob.subdivision);
+    EXPECT_EQ(blob.subdivision->scheme, "catmull-clark");
+    EXPECT_EQ(blob.subdivision->level, 2);  // the default for USD subdivision meshes
+    EXPECT_EQ(blob.subdivision->boundary, "edge-and-corner");  // USD's default
+    EXPECT_EQ(blob.polygonCount, 6u);
+    ASSERT_EQ(blob.levels.size(), 2u);
+    EXPECT_EQ(blob.levels[1].faces.size(), 96u);
+    // The same as refining the cage directly.
+    Object direct;
+    direct.subdivision = blob.subdivision;
+    refineSubdivision(direct, "direct");
+    ASSERT_EQ(direct.positions.size(), blob.positions.size());
+    for (size_t i = 0; i < direct.positions.size(); ++i)
+        expectNear(direct.positions[i], blob.positions[i], 0, "vertex " + std::to_string(i));
+}
+
+TEST(UsdReader, CreasesCornersAndLevelReachOpenSubdiv) {
+    const Scene s = load("default_subdivision.usda");
+    const Object& creased = objectNamed(s, "Creased");
+    ASSERT_TRUE(creased.subdivision);
+    const SubdivisionSource& src = *creased.subdivision;
+    EXPECT_EQ(src.level, 3);
+    EXPECT_EQ(src.boundary, "edge-only");
+    // The chain of five vertices makes four edges at sharpness 10; then two edges at 3.
+    ASSERT_EQ(src.creases.size(), 6u);
+    const double expected[6][3] = {{4, 5, 10}, {5, 7, 10}, {7, 6, 10}, {6, 4, 10}, {0, 4, 3}, {1, 5, 3}};
+    for (size_t i = 0; i < 6; ++i)
+        for (int k = 0; k < 3; ++k) EXPECT_EQ(src.creases[i][size_t(k)], expected[i][k]) << "crease " << i;
+    ASSERT_EQ(src.corners.size(), 1u);
+    EXPECT_EQ(src.corners[0][0], 0);
+    EXPECT_EQ(src.corners[0][1], 10);
+    EXPECT_EQ(creased.levels.size(), 3u);
+    // The corner stays at the cage vertex; the smooth cube's does not.
+    const Object& blob = objectNamed(s, "Blob");
+    expectNear(creased.positions[0], {-1, -1, -1}, 1e-12, "sharp corner");
+    EXPECT_GT(length(blob.positions[0] - Vec3{-1, -1, -1}), 0.5);
+    // The creased loop around the z = 1 face stays in the z = 1 plane.
+    for (const Vec3& p : creased.positions) {
+        if (p.z > 0.999) {
+            EXPECT_NEAR(p.z, 1.0, 1e-12);
+        }
+    }
+
+    const Object& octa = objectNamed(s, "Octa");
+    ASSERT_TRUE(octa.subdivision);
+    EXPECT_EQ(octa.subdivision->scheme, "loop");
+    ASSERT_EQ(octa.levels.size(), 1u);
+    EXPECT_EQ(octa.levels[0].faces.size(), 32u);
+    for (const Face& f : octa.levels[0].faces) EXPECT_EQ(f.count, 3);
+}
+
+TEST(UsdReader, HoleFacesAreRemoved) {
+    const Scene s = load("holes.usda");
+    const Object& strip = objectNamed(s, "Strip");
+    ASSERT_EQ(strip.faces.size(), 2u);
+    EXPECT_EQ(strip.polygonCount, 2u);
+    EXPECT_EQ(strip.faces[0].polygon, 0u);
+    EXPECT_EQ(strip.faces[1].polygon, 1u);
+    EXPECT_NEAR(faceCentroid(strip, strip.faces[1]).x, 2.5, 1e-12);
+    expectNear(faceNormal(strip, strip.faces[0]), {0, 1, 0}, 1e-12, "strip normal");
+
+    const Object& grid = objectNamed(s, "Grid");
+    ASSERT_TRUE(grid.subdivision);
+    EXPECT_EQ(grid.subdivision->cageFaces.size(), 8u);
+    EXPECT_EQ(grid.polygonCount, 8u);
+    ASSERT_EQ(grid.levels.size(), 1u);
+    EXPECT_EQ(grid.levels[0].faces.size(), 32u);
+    // Nothing of the surface covers the hole's centre.
+    for (const Face& f : grid.levels[0].faces) {
+        const Vec3 c = faceCentroid(grid, f);
+        EXPECT_FALSE(std::abs(c.x - 1.5) < 0.4 && std::abs(c.z - 1.5) < 0.4) << c.x << " " << c.z;
+    }
+}
+
+TEST(UsdReader, LeftHandedOrientationFlipsTheWinding) {
+    const Scene s = load("left_handed.usda");
+    const Object& right = objectNamed(s, "Right");
+    const Object& left = objectNamed(s, "Left");
+    expectNear(faceNormal(right, right.faces[0]), {0, 0, 1}, 1e-12, "rightHanded");
+    expectNear(faceNormal(left, left.faces[0]), {0, 0, -1}, 1e-12, "leftHanded");
+}
+
+TEST(UsdReader, DisplayColorWithoutMaterial) {
+    const Scene s = load("display_color.usda");
+    const Material& red = materialOf(s, "Red");
+    EXPECT_EQ(red.model, BrdfModel::Lambertian);
+    expectNear(red.diffuse, {0.8, 0.1, 0.1}, 1e-12, "displayColor");
+    EXPECT_TRUE(red.twoSided);  // doubleSided = 1
+    const Material& alsoRed = materialOf(s, "AlsoRed");
+    expectNear(alsoRed.diffuse, {0.8, 0.1, 0.1}, 1e-12, "uniform vertex displayColor");
+    EXPECT_FALSE(alsoRed.twoSided);
+    const Material& plain = materialOf(s, "Plain");
+    expectNear(plain.diffuse, Rgb(0.5), 0, "default");
+    EXPECT_EQ(plain.name, "default");
+    EXPECT_EQ(s.materials.size(), 3u);
+}
+
+TEST(UsdReader, PreviewSurfaceBindingsAndMapping) {
+    const Scene s = load("preview_surface.usda");
+    ASSERT_EQ(s.materials.size(), 4u);
+    const Material& matte = materialOf(s, "InheritsMatte");
+    EXPECT_EQ(matte.name, "Matte");
+    EXPECT_EQ(matte.model, BrdfModel::Lambertian);
+    expectNear(matte.diffuse, {0.7, 0.6, 0.5}, 1e-12, "matte");
+
+    const Material& lamp = materialOf(s, "Lamp");
+    EXPECT_EQ(lamp.name, "Lamp");
+    expectNear(lamp.emission, {10, 9, 8}, 1e-12, "emission through the material interface");
+    expectNear(lamp.diffuse, Rgb(0.5), 1e-12, "lamp diffuse");
+
+    // Specular workflow: k_s = specularColor, k_d = diffuseColor (1 - k_s),
+    // n = 1/(2 r^4) - 1/2.
+    const Material& glossy = materialOf(s, "Glossy");
+    EXPECT_EQ(glossy.model, BrdfModel::Phong);
+    expectNear(glossy.specular, Rgb(0.4), 1e-12, "glossy k_s");
+    expectNear(glossy.diffuse, Rgb(0.3), 1e-12, "glossy k_d");
+    EXPECT_NEAR(glossy.exponent, 7.5, 1e-9);
+    ASSERT_EQ(s.warnings.size(), 1u);
+    EXPECT_NE(s.warnings[0].find("/World/Looks/Glossy/Surface: inputs:opacity = 0.5 is ignored"),
+              std::string::npos)
+        << s.warnings[0];
+
+    // Metallic workflow: k_s = metallic diffuseColor, k_d = (1 - metallic) diffuseColor.
+    const Material& metal = materialOf(s, "Metal");
+    EXPECT_EQ(metal.model, BrdfModel::Phong);
+    expectNear(metal.specular, {0.9, 0.6, 0.3}, 1e-12, "metal k_s");
+    expectNear(metal.diffuse, Rgb(0.0), 1e-12, "metal k_d");
+    EXPECT_NEAR(metal.exponent, 127.5, 1e-9);
+}
+
+TEST(UsdReader, CameraBecomesTheSceneCamera) {
+    const Scene s = load("camera.usda");
+    ASSERT_TRUE(s.camera);
+    const Camera& c = *s.camera;
+    // Z-up (0, -10, 2) looking along +y with z up -> Y-up (0, 2, 10) looking along -z.
+    expectNear(c.eye, {0, 2, 10}, 1e-12, "eye");
+    expectNear(c.target, {0, 2, 0}, 1e-12, "target (focusDistance 10)");
+    expectNear(c.up, {0, 1, 0}, 1e-12, "up");
+    EXPECT_NEAR(c.vfovDeg, 2 * std::atan(24.0 / 70.0) * 180 / kPi, 1e-12);
+    EXPECT_EQ(c.width, 384);
+    EXPECT_EQ(c.height, 256);
+    ASSERT_EQ(s.warnings.size(), 1u);
+    EXPECT_NE(s.warnings[0].find("/Second: Camera ignored"), std::string::npos) << s.warnings[0];
+    EXPECT_TRUE(s.objects.empty());
+}
+
+TEST(UsdReader, MetadataCommentsAndHarmlessPrimsAreIgnored) {
+    const Scene s = load("metadata_and_comments.usda");
+    // Hidden (invisible), Proxy (purpose proxy) and Inactive are not rendered.
+    ASSERT_EQ(s.objects.size(), 1u);
+    EXPECT_EQ(s.objects[0].name, "Tri");
+    EXPECT_EQ(s.objects[0].faces.size(), 1u);
+    EXPECT_TRUE(s.objects[0].normals.empty());  // authored normals are not used
+}
+
+TEST(UsdReader, PrimvarsStBecomeLightmapUvs) {
+    const Scene s = load("st.usda");
+    const Object& seam = objectNamed(s, "Seam");
+    ASSERT_EQ(seam.uvs.size(), 8u);
+    ASSERT_EQ(seam.faces.size(), 2u);
+    for (size_t f = 0; f < 2; ++f)
+        for (int k = 0; k < 4; ++k) EXPECT_EQ(seam.faces[f].uv[size_t(k)], 4 * f + size_t(k));
+
+    const Object& pentagon = objectNamed(s, "Pentagon");
+    ASSERT_EQ(pentagon.faces.size(), 3u);
+    for (const Face& f : pentagon.faces)
+        for (int k = 0; k < 3; ++k) {
+            // vertex interpolation: the UV is (x, y) mapped to [0, 1]^2.
+            const Vec3& p = pentagon.positions[f.v[size_t(k)]];
+            const Vec2& uv = pentagon.uvs[f.uv[size_t(k)]];
+            EXPECT_NEAR(uv.u, 0.5 + 0.5 * p.x, 1e-6);
+            EXPECT_NEAR(uv.v, 0.5 + 0.5 * p.y, 1e-6);
+        }
+
+    const Object& patch = objectNamed(s, "Patch");
+    ASSERT_TRUE(patch.subdivision);
+    ASSERT_EQ(patch.levels.size(), 2u);
+    ASSERT_FALSE(patch.uvs.empty());
+    // Bilinear face-varying refinement: level 2 UVs are on the quarter grid and each face
+    // spans a quarter square.
+    for (const Face& f : patch.levels[1].faces) {
+        double lo[2] = {1, 1}, hi[2] = {0, 0};
+        for (int k = 0; k < f.count; ++k) {
+            const Vec2& uv = patch.uvs[f.uv[size_t(k)]];
+            for (double c : {uv.u, uv.v}) EXPECT_NEAR(c * 4, std::round(c * 4), 1e-12);
+            lo[0] = std::min(lo[0], uv.u), hi[0] = std::max(hi[0], uv.u);
+            lo[1] = std::min(lo[1], uv.v), hi[1] = std::max(hi[1], uv.v);
+        }
+        EXPECT_NEAR(hi[0] - lo[0], 0.25, 1e-12);
+        EXPECT_NEAR(hi[1] - lo[1], 0.25, 1e-12);
+    }
+}
+
+TEST(UsdReader, AppendedStageIsScaledTransformedAndPrefixed) {
+    Scene scene;
+    scene.metersPerUnit = 1;
+    Material existing;
+    existing.name = "white";
+    scene.materials.push_back(existing);
+    // worldFromStage, row-major for column vectors: a translation by (1, 2, 3).
+    const double worldFromStage[16] = {1, 0, 0, 1, 0, 1, 0, 2, 0, 0, 1, 3, 0, 0, 0, 1};
+    appendUsdStage(scene, kData + "z_up_stage.usda", "set", worldFromStage);
+    ASSERT_EQ(scene.objects.size(), 2u);
+    const Object& floor = objectNamed(scene, "set/Floor");
+    // 100 cm -> 1 m, Z-up -> Y-up, then the translation.
+    expectNear(floor.positions[2], {1 + 1.0, 2 + 0.0, 3 - 2.0}, 1e-12, "floor corner");
+    EXPECT_EQ(scene.materials.size(), 2u);
+    EXPECT_EQ(scene.materials[floor.material].name, "set/default");
+    EXPECT_FALSE(scene.camera);
+
+    // A stage that fails leaves the scene as it was.
+    const auto bad = tempFile("bad_append.usda", "#usda 1.0\ndef Sphere \"Ball\"\n{\n}\n");
+    EXPECT_THROW(appendUsdStage(scene, bad, "bad", nullptr), Error);
+    EXPECT_EQ(scene.objects.size(), 2u);
+    EXPECT_EQ(scene.materials.size(), 2u);
+}
+
+// ---- rejected constructs ---------------------------------------------------------------------
+
+/// Writes `text` to NAME, loads it and expects an error "FILE:LINE: PRIM: WHAT" where LINE
+/// is the line holding `marker`.
+void expectRejected(const std::string& name, const std::string& text, const std::string& marker,
+                    const std::string& prim, const std::string& what) {
+    const auto path = tempFile(name, text);
+    const size_t at = text.find(marker);
+    ASSERT_NE(at, std::string::npos) << marker;
+    const int line = 1 + int(std::count(text.begin(), text.begin() + long(at), '\n'));
+    const std::string expected =
+        path.string() + ":" + std::to_string(line) + ": " + (prim.empty() ? "" : prim + ": ") + what;
+    try {
+        loadUsdScene(path);
+        ADD_FAILURE() << "no error for " << name;
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find(expected), std::string::npos)
+            << "expected: " << expected << "\n     got: " << e.what();
+    }
+}
+
+const std::string kHead = "#usda 1.0\n(\n    upAxis = \"Y\"\n    metersPerUnit = 1\n)\n\n";
+const std::string kTri =
+    "        int[] faceVertexCounts = [3]\n"
+    "        int[] faceVertexIndices = [0, 1, 2]\n"
+    "        point3f[] points = [(0, 0, 0), (1, 0, 0), (0, 1, 0)]\n";
+
+std::string mesh(const std::string& name, const std::string& extra, const std::string& body = kTri) {
+    return "    def Mesh \"" + name + "\"\n    {\n" + body + extra + "    }\n";
+}
+std::string world(const std::string& inside) { return kHead + "def Xform \"World\"\n{\n" + inside + "}\n"; }
+
+TEST(UsdReaderErrors, Composition) {
+    expectRejected("references.usda",
+                   world("    def Xform \"Set\" (\n        prepend references = @set.usda@</Set>\n    )\n    {\n    }\n"),
+                   "prepend references", "/World/Set",
+                   "\"references\": references (composition) are not supported");
+    expectRejected("payload.usda",
+                   world("    def Xform \"Heavy\" (\n        payload = @heavy.usda@\n    )\n    {\n    }\n"),
+                   "payload", "/World/Heavy", "\"payload\": payloads (composition) are not supported");
+    expectRejected("inherits.usda",
+                   world("    def Xform \"A\" (\n        inherits = </World/Base>\n    )\n    {\n    }\n"),
+                   "inherits", "/World/A", "\"inherits\": inherits (composition) are not supported");
+    expectRejected("specializes.usda",
+                   world("    def Xform \"A\" (\n        specializes = </World/Base>\n    )\n    {\n    }\n"),
+                   "specializes", "/World/A", "\"specializes\": specializes (composition) are not supported");
+    expectRejected("sublayers.usda",
+                   "#usda 1.0\n(\n    subLayers = [@base.usda@]\n)\n", "subLayers", "",
+                   "layer metadata \"subLayers\": sublayers (composition) are not supported");
+}
+
+TEST(UsdReaderErrors, Variants) {
+    expectRejected("variant_sets.usda",
+                   world("    def Xform \"A\" (\n        variants = {\n            string look = \"red\"\n"
+                         "        }\n        prepend variantSets = \"look\"\n    )\n    {\n    }\n"),
+                   "variants =", "/World/A", "\"variants\": variant selections (composition) are not supported");
+    expectRejected("variant_set_body.usda",
+                   world("    def Xform \"A\"\n    {\n        variantSet \"look\" = {\n"
+                         "            \"red\" {\n            }\n        }\n    }\n"),
+                   "variantSet", "/World/A", "variantSet \"look\" is not supported");
+}
+
+TEST(UsdReaderErrors, OverAndClassSpecifiers) {
+    expectRejected("over.usda", world("    over \"Patch\"\n    {\n    }\n"), "over \"Patch\"",
+                   "/World/Patch", "\"over\" prims (overrides) are not supported");
+    expectRejected("class.usda", kHead + "class Xform \"Base\"\n{\n}\n", "class Xform", "/Base",
+                   "\"class\" prims (inheritance) are not supported");
+}
+
+TEST(UsdReaderErrors, PrimTypesOutsideTheSubset) {
+    expectRejected("sphere.usda", world("    def Sphere \"Thing\"\n    {\n        double radius = 2\n    }\n"),
+                   "def Sphere", "/World/Thing", "prim type \"Sphere\" is not supported");
+    expectRejected("light.usda", world("    def SphereLight \"Bulb\"\n    {\n    }\n"), "def SphereLight",
+                   "/World/Bulb", "prim type \"SphereLight\" is not supported");
+    expectRejected("subset.usda",
+                   world(mesh("M", "        def GeomSubset \"Part\"\n        {\n        }\n")),
+                   "def GeomSubset", "/World/M/Part", "prim type \"GeomSubset\" is not supported");
+    expectRejected("instanceable.usda",
+                   world("    def Xform \"I\" (\n        instanceable = true\n    )\n    {\n    }\n"),
+                   "instanceable", "/World/I", "instanceable prims (instancing) are not supported");
+}
+
+TEST(UsdReaderErrors, TimeSamplesAndUnsupportedXformOps) {
+    expectRejected("time_samples.usda",
+                   world("    def Xform \"Moving\"\n    {\n        double3 xformOp:translate.timeSamples = {\n"
+                         "            0: (0, 0, 0),\n            24: (1, 0, 0),\n        }\n"
+                         "        uniform token[] xformOpOrder = [\"xformOp:translate\"]\n    }\n"),
+                   "timeSamples", "/World/Moving",
+                   "attribute \"xformOp:translate\" has time samples, which are not supported");
+    expectRejected("rotate_x.usda",
+                   world("    def Xform \"Turned\"\n    {\n        float xformOp:rotateX = 30\n"
+                         "        uniform token[] xformOpOrder = [\"xformOp:rotateX\"]\n    }\n"),
+                   "float xformOp:rotateX", "/World/Turned",
+                   "xformOp \"xformOp:rotateX\" is not supported (translate, rotateXYZ, scale and transform are)");
+    expectRejected("orient.usda",
+                   world("    def Xform \"Q\"\n    {\n        quatf xformOp:orient = (1, 0, 0, 0)\n"
+                         "        uniform token[] xformOpOrder = [\"xformOp:orient\"]\n    }\n"),
+                   "quatf", "/World/Q", "xformOp \"xformOp:orient\" is not supported");
+    expectRejected("missing_op.usda",
+                   world("    def Xform \"Q\"\n    {\n        uniform token[] xformOpOrder = [\"xformOp:translate\"]\n    }\n"),
+                   "xformOpOrder", "/World/Q", "xformOpOrder lists \"xformOp:translate\", which has no value");
+}
+
+TEST(UsdReaderErrors, StageMetadata) {
+    expectRejected("up_axis.usda", "#usda 1.0\n(\n    upAxis = \"X\"\n)\n", "upAxis", "",
+                   "upAxis must be \"Y\" or \"Z\"");
+    expectRejected("unknown_metadata.usda", "#usda 1.0\n(\n    colorConfiguration = @aces.ocio@\n)\n",
+                   "colorConfiguration", "", "layer metadata \"colorConfiguration\" is not supported");
+    expectRejected("header.usda", "#sdf 1.4.32\n", "#sdf", "",
+                   "not a .usda text file (the first line must be \"#usda 1.0\")");
+    // The inner body is closed by the outer brace, so the outer one is left open.
+    expectRejected("unterminated.usda", world("    def Xform \"Open\"\n    {\n"), "def Xform \"World\"", "",
+                   "unterminated body of /World");
+}
+
+TEST(UsdReaderErrors, MeshAttributes) {
+    expectRejected("unknown_attribute.usda", world(mesh("M", "        float wobble = 1\n")), "wobble",
+                   "/World/M", "attribute \"wobble\" is not supported on a Mesh");
+    expectRejected("scheme.usda", world(mesh("M", "        uniform token subdivisionScheme = \"dooSabin\"\n")),
+                   "dooSabin", "/World/M",
+                   "subdivisionScheme \"dooSabin\" is not supported (catmullClark, loop, bilinear, none are)");
+    expectRejected("boundary.usda", world(mesh("M", "        uniform token interpolateBoundary = \"none\"\n")),
+                   "interpolateBoundary", "/World/M",
+                   "interpolateBoundary \"none\" is not supported (edgeAndCorner, edgeOnly are)");
+    expectRejected("triangle_rule.usda",
+                   world(mesh("M", "        uniform token triangleSubdivisionRule = \"smooth\"\n")),
+                   "triangleSubdivisionRule", "/World/M",
+                   "triangleSubdivisionRule \"smooth\" is not supported (catmullClark is)");
+    expectRejected("index_range.usda",
+                   world(mesh("M", "",
+                              "        int[] faceVertexCounts = [3]\n        int[] faceVertexIndices = [0, 1, 7]\n"
+                              "        point3f[] points = [(0, 0, 0), (1, 0, 0), (0, 1, 0)]\n")),
+                   "faceVertexIndices", "/World/M", "faceVertexIndices[2] = 7 is out of range (3 points)");
+    expectRejected("counts.usda",
+                   world(mesh("M", "",
+                              "        int[] faceVertexCounts = [3, 2]\n        int[] faceVertexIndices = [0, 1, 2, 0, 1]\n"
+                              "        point3f[] points = [(0, 0, 0), (1, 0, 0), (0, 1, 0)]\n")),
+                   "faceVertexCounts", "/World/M", "face 1 has 2 vertices (at least 3 are needed)");
+    expectRejected("points_type.usda",
+                   world(mesh("M", "",
+                              "        int[] faceVertexCounts = [3]\n        int[] faceVertexIndices = [0, 1, 2]\n"
+                              "        point3f[] points = [(0, 0), (1, 0), (0, 1)]\n")),
+                   "points", "/World/M", "points = a list of tuples of 2 numbers (expected a list of 3-tuples)");
+    expectRejected("no_points.usda",
+                   world("    def Mesh \"M\"\n    {\n        int[] faceVertexCounts = [3]\n    }\n"), "def Mesh",
+                   "/World/M", "Mesh has no points");
+    expectRejected("crease_count.usda",
+                   world(mesh("M", "        int[] creaseIndices = [0, 1, 2]\n        int[] creaseLengths = [3]\n"
+                                   "        float[] creaseSharpnesses = [1, 2, 3]\n")),
+                   "creaseSharpnesses", "/World/M", "creaseSharpnesses has 3 entries for 1 creases (2 edges)");
+}
+
+TEST(UsdReaderErrors, PrimvarsOutsideTheSubset) {
+    expectRejected("display_color.usda",
+                   world(mesh("M", "        color3f[] primvars:displayColor = [(1, 0, 0), (0, 1, 0), (0, 0, 1)] (\n"
+                                   "            interpolation = \"vertex\"\n        )\n")),
+                   "displayColor", "/World/M",
+                   "primvars:displayColor varies over the mesh (interpolation \"vertex\"); one colour per mesh is supported");
+    expectRejected("st_constant.usda",
+                   world(mesh("M", "        texCoord2f[] primvars:st = [(0, 0)] (\n"
+                                   "            interpolation = \"constant\"\n        )\n")),
+                   "primvars:st", "/World/M",
+                   "primvars:st interpolation \"constant\" is not supported (faceVarying, vertex and varying are)");
+    expectRejected("st_count.usda",
+                   world(mesh("M", "        texCoord2f[] primvars:st = [(0, 0), (1, 0)] (\n"
+                                   "            interpolation = \"faceVarying\"\n        )\n")),
+                   "primvars:st", "/World/M", "primvars:st (faceVarying) has 2 elements for 3 face vertices");
+}
+
+const std::string kLooks =
+    "    def Material \"Mat\"\n    {\n"
+    "        token outputs:surface.connect = </World/Mat/Surface.outputs:surface>\n"
+    "        def Shader \"Surface\"\n        {\n"
+    "            uniform token info:id = \"UsdPreviewSurface\"\n";
+
+TEST(UsdReaderErrors, MaterialsOutsideTheSubset) {
+    expectRejected("texture.usda",
+                   world(kLooks +
+                         "            color3f inputs:diffuseColor.connect = </World/Mat/Tex.outputs:rgb>\n"
+                         "            token outputs:surface\n        }\n    }\n"),
+                   "inputs:diffuseColor.connect", "/World/Mat/Surface",
+                   "inputs:diffuseColor is connected to </World/Mat/Tex.outputs:rgb>: textures and shading "
+                   "networks are not supported");
+    expectRejected("shader_id.usda",
+                   world("    def Material \"Mat\"\n    {\n"
+                         "        token outputs:surface.connect = </World/Mat/Surface.outputs:surface>\n"
+                         "        def Shader \"Surface\"\n        {\n"
+                         "            uniform token info:id = \"ND_standard_surface_surfaceshader\"\n"
+                         "        }\n    }\n"),
+                   "info:id", "/World/Mat/Surface",
+                   "shader info:id \"ND_standard_surface_surfaceshader\" is not supported (UsdPreviewSurface is)");
+    expectRejected("unknown_input.usda",
+                   world(kLooks + "            float inputs:sheen = 1\n        }\n    }\n"), "inputs:sheen",
+                   "/World/Mat/Surface", "\"inputs:sheen\" is not a UsdPreviewSurface input");
+    expectRejected("reflectance.usda",
+                   world(kLooks + "            color3f inputs:diffuseColor = (1.2, 0.5, 0.5)\n        }\n    }\n"),
+                   "inputs:diffuseColor", "/World/Mat/Surface", "inputs:diffuseColor = (1.2, 0.5, 0.5) is above 1");
+    expectRejected("no_surface.usda", world("    def Material \"Mat\"\n    {\n    }\n"), "def Material",
+                   "/World/Mat", "Material has no outputs:surface connection to a UsdPreviewSurface shader");
+    expectRejected("missing_binding.usda",
+                   world(mesh("M", "        rel material:binding = </World/Nowhere>\n")), "material:binding",
+                   "/World/M", "material:binding target </World/Nowhere> does not exist");
+    expectRejected("collection_binding.usda",
+                   world(mesh("M", "        rel material:binding:collection:part = </World/Mat>\n")),
+                   "material:binding:collection", "/World/M",
+                   "relationship \"material:binding:collection:part\" is not supported (collection and purpose bindings)");
+}
+
+TEST(UsdReaderErrors, CameraOutsideTheSubset) {
+    expectRejected("ortho.usda", world("    def Camera \"Cam\"\n    {\n        token projection = \"orthographic\"\n    }\n"),
+                   "projection", "/World/Cam", "projection \"orthographic\" is not supported (perspective is)");
+    expectRejected("offset.usda",
+                   world("    def Camera \"Cam\"\n    {\n        float horizontalApertureOffset = 2\n    }\n"),
+                   "horizontalApertureOffset", "/World/Cam",
+                   "horizontalApertureOffset = 2 is not supported (off-axis cameras)");
+}
+
+TEST(UsdReaderErrors, SubdivisionTopologyNamesPrimAndFace) {
+    // A fin: three faces on the edge (0, 1).
+    const std::string fin =
+        "        int[] faceVertexCounts = [3, 3, 3]\n"
+        "        int[] faceVertexIndices = [0, 1, 2, 1, 0, 3, 0, 1, 4]\n"
+        "        point3f[] points = [(0, 0, 0), (1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1)]\n";
+    expectRejected("fin.usda", world(mesh("Fin", "", fin)), "def Mesh \"Fin\"", "/World/Fin",
+                   "face 2: edge (0, 1) is also used by faces 0 and 1 (non-manifold edge)");
+    expectRejected("loop_quads.usda",
+                   world(mesh("Q", "        uniform token subdivisionScheme = \"loop\"\n",
+                              "        int[] faceVertexCounts = [4]\n        int[] faceVertexIndices = [0, 1, 2, 3]\n"
+                              "        point3f[] points = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0)]\n")),
+                   "def Mesh \"Q\"", "/World/Q", "face 0 has 4 vertices; the loop scheme needs triangles");
+    expectRejected("level.usda", world(mesh("L", "        custom uniform int dirclust:subdivisionLevel = 9\n")),
+                   "def Mesh \"L\"", "/World/L", "subdivision level 9 is above the maximum 8");
+}
+
+// ---- round trip ------------------------------------------------------------------------------
+
+/// A scene as the JSON importer would build it: inline polygons, a box, an n-gon with UVs,
+/// a creased subdivision surface, Lambertian, emitting, glossy and two-sided materials, a
+/// camera.
+Scene roundTripScene() {
+    Scene s;
+    s.path = "round_trip.json";
+    s.metersPerUnit = 1;
+    s.unit = "m";
+    Material white;
+    white.name = "white";
+    white.diffuse = {0.73, 0.73, 0.73};
+    Material lamp;
+    lamp.name = "lamp";
+    lamp.diffuse = {0.78, 0.78, 0.78};
+    lamp.emission = {15, 14, 13};
+    Material gloss;
+    gloss.name = "gloss";
+    gloss.model = BrdfModel::Phong;
+    gloss.diffuse = {0.1, 0.2, 0.3};
+    gloss.specular = {0.7, 0.6, 0.5};
+    gloss.exponent = 40;
+    Material paper;
+    paper.name = "paper leaf";  // not a valid prim name: written as paper_leaf
+    paper.diffuse = {0.5, 0.4, 0.3};
+    paper.twoSided = true;
+    s.materials = {white, lamp, gloss, paper};
+
+    Object floor;
+    floor.name = "floor";
+    floor.material = 0;
+    floor.positions = {{0, 0, 0}, {0, 0, 5.6}, {5.6, 0, 5.6}, {5.6, 0, 0}};
+    appendPolygon(floor, {0, 1, 2, 3}, 0);
+    floor.polygonCount = 1;
+    s.objects.push_back(floor);
+
+    Object box;
+    box.name = "box";
+    box.material = 2;
+    for (int i = 0; i < 8; ++i)
+        box.positions.push_back({(i & 1) ? 2.0 : 1.0, (i & 2) ? 1.0 : 0.0, (i & 4) ? 2.0 : 1.0});
+    const std::vector<std::vector<uint32_t>> quads = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                                                      {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+    for (uint32_t q = 0; q < quads.size(); ++q) appendPolygon(box, quads[q], q);
+    box.polygonCount = 6;
+    s.objects.push_back(box);
+
+    Object leaf;
+    leaf.name = "leaf";
+    leaf.material = 3;
+    for (int i = 0; i < 6; ++i) {
+        const double a = 2 * kPi * i / 6;
+        leaf.positions.push_back({3 + std::cos(a), 2, 3 - std::sin(a)});
+        leaf.uvs.push_back({0.5 + 0.5 * std::cos(a), 0.5 + 0.5 * std::sin(a)});
+    }
+    const std::vector<uint32_t> hexagon = {0, 1, 2, 3, 4, 5};
+    appendPolygon(leaf, hexagon, 0, &hexagon);
+    leaf.polygonCount = 1;
+    s.objects.push_back(leaf);
+
+    Object blob;
+    blob.name = "blob";
+    blob.material = 1;
+    SubdivisionSource src;
+    src.scheme = "catmull-clark";
+    src.level = 2;
+    for (int i = 0; i < 8; ++i)
+        src.cagePositions.push_back({(i & 1) ? 4.5 : 3.5, (i & 2) ? 1.0 : 0.0, (i & 4) ? 1.0 : 0.0});
+    src.cageFaces = quads;
+    src.creases = {{4, 5, 2.5}, {5, 7, 10}};
+    src.corners = {{0, 4}};
+    src.boundary = "edge-only";
+    blob.subdivision = src;
+    refineSubdivision(blob, "round_trip.json: objects[3] (blob)");
+    s.objects.push_back(blob);
+
+    Camera cam;
+    cam.eye = {2.78, 2.73, -8.0};
+    cam.target = {2.78, 2.73, 0};
+    cam.up = {0, 1, 0};
+    cam.vfovDeg = 39.3;
+    cam.width = 320;
+    cam.height = 240;
+    s.camera = cam;
+    Light bulb;
+    bulb.name = "bulb";
+    s.lights.push_back(bulb);
+    return s;
+}
+
+TEST(UsdRoundTrip, KeepsGeometryMaterialsAndCamera) {
+    const Scene original = roundTripScene();
+    const std::string text = writeUsda(original);
+    const auto path = tempFile("round_trip.usda", text);
+    const Scene back = loadUsdScene(path);
+
+    EXPECT_EQ(back.metersPerUnit, 1);
+    ASSERT_EQ(back.objects.size(), original.objects.size());
+    for (size_t i = 0; i < original.objects.size(); ++i) {
+        const Object& a = original.objects[i];
+        const Object& b = back.objects[i];
+        const std::string what = "object " + a.name;
+        EXPECT_EQ(a.name, b.name);
+        EXPECT_EQ(a.polygonCount, b.polygonCount) << what;
+        ASSERT_EQ(a.positions.size(), b.positions.size()) << what;
+        double extent = 0;
+        for (const Vec3& p : a.positions) extent = std::max(extent, length(p));
+        for (size_t v = 0; v < a.positions.size(); ++v)
+            EXPECT_LE(length(a.positions[v] - b.positions[v]), 1e-6 * extent) << what << " vertex " << v;
+        ASSERT_EQ(a.faces.size(), b.faces.size()) << what;
+        for (size_t f = 0; f < a.faces.size(); ++f) {
+            EXPECT_EQ(a.faces[f].count, b.faces[f].count) << what << " face " << f;
+            EXPECT_EQ(a.faces[f].polygon, b.faces[f].polygon) << what << " face " << f;
+            for (int k = 0; k < a.faces[f].count; ++k)
+                EXPECT_EQ(a.faces[f].v[size_t(k)], b.faces[f].v[size_t(k)]) << what << " face " << f;
+        }
+        ASSERT_EQ(a.levels.size(), b.levels.size()) << what;
+        for (size_t k = 0; k < a.levels.size(); ++k) {
+            EXPECT_EQ(a.levels[k].parent, b.levels[k].parent) << what << " level " << k + 1;
+            ASSERT_EQ(a.levels[k].faces.size(), b.levels[k].faces.size()) << what;
+        }
+        EXPECT_EQ(a.subdivision.has_value(), b.subdivision.has_value()) << what;
+        if (a.subdivision && b.subdivision) {
+            EXPECT_EQ(a.subdivision->scheme, b.subdivision->scheme);
+            EXPECT_EQ(a.subdivision->level, b.subdivision->level);
+            EXPECT_EQ(a.subdivision->boundary, b.subdivision->boundary);
+            EXPECT_EQ(a.subdivision->cageFaces, b.subdivision->cageFaces);
+            ASSERT_EQ(a.subdivision->creases.size(), b.subdivision->creases.size());
+            for (size_t c = 0; c < a.subdivision->creases.size(); ++c)
+                for (int k = 0; k < 3; ++k)
+                    EXPECT_NEAR(a.subdivision->creases[c][size_t(k)], b.subdivision->creases[c][size_t(k)], 1e-6);
+            ASSERT_EQ(a.subdivision->corners.size(), b.subdivision->corners.size());
+            EXPECT_EQ(a.subdivision->corners[0][0], b.subdivision->corners[0][0]);
+            EXPECT_NEAR(a.subdivision->corners[0][1], b.subdivision->corners[0][1], 1e-6);
+        }
+        ASSERT_EQ(a.uvs.empty(), b.uvs.empty()) << what;
+        for (size_t f = 0; f < a.faces.size() && !a.uvs.empty(); ++f)
+            for (int k = 0; k < a.faces[f].count; ++k) {
+                const Vec2 ua = a.uvs[a.faces[f].uv[size_t(k)]], ub = b.uvs[b.faces[f].uv[size_t(k)]];
+                EXPECT_NEAR(ua.u, ub.u, 1e-7);
+                EXPECT_NEAR(ua.v, ub.v, 1e-7);
+            }
+        const Material& ma = original.materials[a.material];
+        const Material& mb = back.materials.at(b.material);
+        EXPECT_EQ(ma.twoSided, mb.twoSided) << what;
+    }
+
+    ASSERT_EQ(back.materials.size(), original.materials.size());
+    for (size_t i = 0; i < original.materials.size(); ++i) {
+        const Material& a = original.materials[i];
+        const Material& b = back.materials[i];
+        EXPECT_EQ(a.name == "paper leaf" ? "paper_leaf" : a.name, b.name);
+        EXPECT_EQ(a.model, b.model) << a.name;
+        expectNear(a.diffuse, b.diffuse, 1e-7, a.name + " diffuse");
+        expectNear(a.specular, b.specular, 1e-7, a.name + " specular");
+        expectNear(a.emission, b.emission, 1e-6, a.name + " emission");
+        EXPECT_NEAR(a.exponent, b.exponent, 1e-6 * (1 + a.exponent)) << a.name;
+        EXPECT_EQ(a.twoSided, b.twoSided) << a.name;
+    }
+
+    ASSERT_TRUE(back.camera);
+    const Camera& ca = *original.camera;
+    const Camera& cb = *back.camera;
+    expectNear(ca.eye, cb.eye, 1e-12, "eye");
+    expectNear(ca.target, cb.target, 1e-12, "target");
+    expectNear(normalize(ca.up), cb.up, 1e-12, "up");
+    EXPECT_NEAR(ca.vfovDeg, cb.vfovDeg, 1e-9);
+    EXPECT_EQ(ca.width, cb.width);
+    EXPECT_EQ(ca.height, cb.height);
+
+    // Lights are outside the subset: named in a comment, not written.
+    EXPECT_NE(text.find("# dirclust: 1 point light(s) not written"), std::string::npos);
+    EXPECT_TRUE(back.lights.empty());
+    // Writing what was read gives the same file (but for the lights' comment).
+    Scene withoutLights = original;
+    withoutLights.lights.clear();
+    EXPECT_EQ(writeUsda(back), writeUsda(withoutLights));
+}
+
+TEST(UsdRoundTrip, StageWithUvsAndSubdivisionSurvives) {
+    const Scene first = load("st.usda");
+    const Scene second = loadUsdScene(tempFile("st_round_trip.usda", writeUsda(first)));
+    ASSERT_EQ(first.objects.size(), second.objects.size());
+    for (size_t i = 0; i < first.objects.size(); ++i) {
+        const Object& a = first.objects[i];
+        const Object& b = second.objects[i];
+        ASSERT_EQ(a.positions.size(), b.positions.size()) << a.name;
+        for (size_t v = 0; v < a.positions.size(); ++v)
+            EXPECT_LE(length(a.positions[v] - b.positions[v]), 1e-6) << a.name << " vertex " << v;
+        const std::vector<Face>& fa = a.levels.empty() ? a.faces : a.levels.back().faces;
+        const std::vector<Face>& fb = b.levels.empty() ? b.faces : b.levels.back().faces;
+        ASSERT_EQ(fa.size(), fb.size()) << a.name;
+        for (size_t f = 0; f < fa.size(); ++f)
+            for (int k = 0; k < fa[f].count; ++k) {
+                const Vec2 ua = a.uvs[fa[f].uv[size_t(k)]], ub = b.uvs[fb[f].uv[size_t(k)]];
+                EXPECT_NEAR(ua.u, ub.u, 1e-7) << a.name << " face " << f;
+                EXPECT_NEAR(ua.v, ub.v, 1e-7) << a.name << " face " << f;
+            }
+    }
+}
+
+TEST(UsdRoundTrip, WritesTheSubsetExplicitly) {
+    const std::string text = writeUsda(roundTripScene());
+    EXPECT_NE(text.find("upAxis = \"Y\""), std::string::npos);
+    EXPECT_NE(text.find("metersPerUnit = 1"), std::string::npos);
+    EXPECT_NE(text.find("def Mesh \"floor\""), std::string::npos);
+    EXPECT_NE(text.find("uniform token subdivisionScheme = \"none\""), std::string::npos);
+    EXPECT_NE(text.find("uniform token subdivisionScheme = \"catmullClark\""), std::string::npos);
+    EXPECT_NE(text.find("int[] creaseLengths = [2, 2]"), std::string::npos);
+    EXPECT_NE(text.find("uniform token info:id = \"UsdPreviewSurface\""), std::string::npos);
+    EXPECT_NE(text.find("rel material:binding = </World/Looks/paper_leaf>"), std::string::npos);
+    EXPECT_NE(text.find("uniform bool doubleSided = 1"), std::string::npos);
+    EXPECT_NE(text.find("def Camera \"camera\""), std::string::npos);
+    // The hexagon is written as one polygon, not as its fan.
+    EXPECT_NE(text.find("int[] faceVertexCounts = [6]"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace dirclust::io
+
+namespace dirclust::io {
+namespace {
+
+// ---- through the scene loader (scene_json.cpp's calls into this reader) ----------------------
+
+TEST(UsdInScene, JsonUsdObjectAndUsdaAsTheWholeScene) {
+    const Scene whole = loadScene(kData + "preview_surface.usda");
+    EXPECT_EQ(whole.objects.size(), 4u);
+    EXPECT_EQ(whole.materials.size(), 4u);
+
+    const std::string json = R"({
+        "format": "dirclust-scene/1",
+        "unit": "m",
+        "materials": {"white": {"reflectance": [0.73, 0.73, 0.73]}},
+        "objects": [
+            {"name": "wall", "material": "white", "quad": [[0,0,0],[1,0,0],[1,1,0],[0,1,0]]},
+            {"name": "stage", "usd": "z_up_stage.usda", "transform": {"translate": [1, 2, 3]}}
+        ]
+    })";
+    const Scene s = parseSceneJson(json, kData + "scene.json");
+    ASSERT_EQ(s.objects.size(), 3u);
+    const Object& floor = objectNamed(s, "stage/Floor");
+    // 100 cm -> 1 m, Z-up -> Y-up, then the object's translation.
+    expectNear(floor.positions[2], {2, 2, 1}, 1e-12, "floor corner");
+    EXPECT_EQ(s.materials.at(floor.material).name, "stage/default");
+}
+
+}  // namespace
+}  // namespace dirclust::io
