@@ -1,13 +1,25 @@
-// Placeholder: registers the subcommand so scripts get a clear message until it lands.
+// dirclust compare A_DIR B_DIR: errors of solution A against B (the reference), as JSON
+// on stdout (DESIGN 5).
+#include <iostream>
+#include <memory>
+#include <string>
+
 #include "commands.h"
-#include "dirclust/error.h"
+#include "dirclust/validate/compare.h"
 
 namespace dirclust::cli {
 
 void addCompareCommand(CLI::App& app, Globals&) {
-    CLI::App* sub = app.add_subcommand("compare", "(not available yet)");
-    sub->allow_extras();
-    sub->callback([] { throw Error("dirclust compare: not available in this build yet"); });
+    auto dirs = std::make_shared<std::pair<std::string, std::string>>();
+    CLI::App* sub = app.add_subcommand(
+        "compare", "Relative RMS error of solution A_DIR against reference B_DIR (JSON on stdout)");
+    sub->add_option("a_dir", dirs->first, "Output directory of the solution to assess")->required();
+    sub->add_option("b_dir", dirs->second, "Output directory of the reference")->required();
+    sub->callback([dirs] {
+        const validate::CompareResult result =
+            validate::compareDirectories(dirs->first, dirs->second);
+        std::cout << validate::compareJson(result, dirs->first, dirs->second) << std::flush;
+    });
 }
 
 }  // namespace dirclust::cli

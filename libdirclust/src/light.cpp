@@ -70,8 +70,7 @@ Rgb lightPower(const Light& light) {
             double cosOuter, cosInner;
             spotEdges(light, cosOuter, cosInner);
             if (!(cosInner > cosOuter)) cosInner = cosOuter;
-            return light.intensity *
-                   (2 * kPi * ((1 - cosInner) + 0.5 * (cosInner - cosOuter)));
+            return light.intensity * (2 * kPi * ((1 - cosInner) + 0.5 * (cosInner - cosOuter)));
         }
         case LightType::ShDistribution: {
             const int order = lightShOrder(light);

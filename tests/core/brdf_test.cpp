@@ -111,7 +111,8 @@ TEST(Brdf, PhongWithoutSpecularIsLambertian) {
         EXPECT_DOUBLE_EQ(sl.weight.r, sp.weight.r) << i;
         if (dot(wi, kNormal) > 0)
             EXPECT_DOUBLE_EQ(directionalAlbedo(l, kNormal, wi, 64).r,
-                             directionalAlbedo(p, kNormal, wi, 64).r) << i;
+                             directionalAlbedo(p, kNormal, wi, 64).r)
+                << i;
     }
     EXPECT_DOUBLE_EQ(directionalAlbedo(l, kNormal, kNormal, 1).r, 0.6);
 }
@@ -131,7 +132,8 @@ TEST(Brdf, DirectionalAlbedoAtMostOne) {
             EXPECT_NEAR(directionalAlbedo(m, kNormal, kNormal, cells).r, 1.0, bound) << "e " << e;
             double previous = 2;
             for (int deg = 0; deg <= 89; ++deg) {
-                const double albedo = directionalAlbedo(m, kNormal, atAngle(kNormal, t, deg), cells).r;
+                const double albedo =
+                    directionalAlbedo(m, kNormal, atAngle(kNormal, t, deg), cells).r;
                 EXPECT_LE(albedo, 1.0 + bound) << "exponent " << e << " angle " << deg;
                 EXPECT_GT(albedo, kd) << "exponent " << e << " angle " << deg;
                 // Not required by physics, but true of this lobe: grazing loses more of it.
@@ -168,7 +170,8 @@ TEST(Brdf, SamplingEstimatesTheAlbedo) {
             const double se = std::sqrt(std::max(0.0, sum2 / n - mean * mean) / (n - 1));
             // Reciprocity lets the albedo for incoming wo be compared with the outgoing integral.
             const double albedo = directionalAlbedo(m, kNormal, wo, 20000).r;
-            EXPECT_NEAR(mean, albedo, 4 * se + 3 * 0.7 / 20000) << "exponent " << e << " angle " << deg;
+            EXPECT_NEAR(mean, albedo, 4 * se + 3 * 0.7 / 20000)
+                << "exponent " << e << " angle " << deg;
             EXPECT_LT(se, 0.01) << "exponent " << e << " angle " << deg;
         }
 }
@@ -200,11 +203,13 @@ TEST(Brdf, SamplingPdfIntegratesToOne) {
                     const double sinA = std::sqrt(std::max(0.0, 1 - mu * mu));
                     for (int j = 0; j < nphi; ++j) {
                         const double phi = 2 * kPi * (j + 0.5) / nphi;
-                        const Vec3 w = axis * mu + a1 * (sinA * std::cos(phi)) + a2 * (sinA * std::sin(phi));
+                        const Vec3 w =
+                            axis * mu + a1 * (sinA * std::cos(phi)) + a2 * (sinA * std::sin(phi));
                         integral += brdfPdf(m, kNormal, wo, w) * dmu * (2 * kPi / nphi);
                     }
                 }
                 const double jump = e == 0 ? (1 - kd) * 8 * std::pow(0.5, 0.75) / nt : 0.0;
-                EXPECT_NEAR(integral, 1.0, 1e-4 + jump) << "kd " << kd << " exponent " << e << " angle " << deg;
+                EXPECT_NEAR(integral, 1.0, 1e-4 + jump)
+                    << "kd " << kd << " exponent " << e << " angle " << deg;
             }
 }

@@ -1,0 +1,583 @@
+// The Monte Carlo reference against the closed forms of DESIGN 5. Every physical check is
+// "within three standard errors", with the standard error the one the reference computes,
+// and also asserts that this error is small, so that a pass means something.
+#include "dirclust/validate/reference.h"
+
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "dirclust/brdf.h"
+#include "dirclust/error.h"
+#include "dirclust/light.h"
+
+using namespace dirclust;
+using dirclust::validate::ReferenceOptions;
+using dirclust::validate::ReferenceResult;
+using dirclust::validate::runReference;
+
+namespace {
+
+uint32_t addMaterial(Scene& scene, double rho, double le, bool twoSided = false) {
+    Material m;
+    m.name = "m" + std::to_string(scene.materials.size());
+    m.diffuse = Rgb(rho);
+    m.emission = Rgb(le);
+    m.twoSided = twoSided;
+    scene.materials.push_back(m);
+    return uint32_t(scene.materials.size() - 1);
+}
+
+/// One object holding one input polygon with these corners (front side counter-clockwise).
+void addPolygon(Scene& scene, const std::string& name, uint32_t material,
+                const std::vector<Vec3>& corners) {
+    Object o;
+    o.name = name;
+    o.material = material;
+    o.positions = corners;
+    std::vector<uint32_t> indices;
+    for (uint32_t i = 0; i < corners.size(); ++i) indices.push_back(i);
+    EXPECT_EQ(appendPolygon(o, indices, 0), 0u);
+    o.polygonCount = 1;
+    scene.objects.push_back(o);
+}
+
+std::vector<Vec3> regularPolygon(double radius, double z, int sides, bool facingUp) {
+    std::vector<Vec3> p;
+    for (int k = 0; k < sides; ++k) {
+        const double a = 2 * kPi * k / sides * (facingUp ? 1 : -1);
+        p.push_back({radius * std::cos(a), radius * std::sin(a), z});
+    }
+    return p;
+}
+
+// Unit squares: emitter on z = 0 facing +z, receiver on z = c facing −z.
+Scene parallelSquares(double c, bool twoSidedReceiver = false) {
+    Scene s;
+    const uint32_t emitter = addMaterial(s, 0, 1 / kPi);  // Be = 1
+    const uint32_t receiver = addMaterial(s, 1, 0, twoSidedReceiver);
+    addPolygon(s, "emitter", emitter, {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}});
+    addPolygon(s, "receiver", receiver, {{0, 0, c}, {0, 1, c}, {1, 1, c}, {1, 0, c}});
+    return s;
+}
+
+double parallelRectanglesF(double a, double b, double c) {
+    const double X = a / c, Y = b / c;
+    const double x2 = X * X, y2 = Y * Y;
+    return 2 / (kPi * X * Y) *
+           (std::log(std::sqrt((1 + x2) * (1 + y2) / (1 + x2 + y2))) +
+            X * std::sqrt(1 + y2) * std::atan(X / std::sqrt(1 + y2)) +
+            Y * std::sqrt(1 + x2) * std::atan(Y / std::sqrt(1 + x2)) - X * std::atan(X) -
+            Y * std::atan(Y));
+}
+
+double perpendicularRectanglesF(double l, double w, double h) {
+    const double W = w / l, H = h / l, w2 = W * W, h2 = H * H;
+    const double logTerm = std::log((1 + w2) * (1 + h2) / (1 + w2 + h2) *
+                                    std::pow(w2 * (1 + w2 + h2) / ((1 + w2) * (w2 + h2)), w2) *
+                                    std::pow(h2 * (1 + h2 + w2) / ((1 + h2) * (h2 + w2)), h2));
+    return 1 / (kPi * W) *
+           (W * std::atan(1 / W) + H * std::atan(1 / H) -
+            std::sqrt(h2 + w2) * std::atan(1 / std::sqrt(h2 + w2)) + 0.25 * logTerm);
+}
+
+double coaxialDisksF(double r1, double r2, double h) {
+    const double R1 = r1 / h, R2 = r2 / h;
+    const double X = 1 + (1 + R2 * R2) / (R1 * R1);
+    return 0.5 * (X - std::sqrt(X * X - 4 * (R2 / R1) * (R2 / R1)));
+}
+
+// Gauss–Legendre nodes and weights on [0,1].
+void gaussLegendre(int n, std::vector<double>& x, std::vector<double>& w) {
+    x.resize(size_t(n));
+    w.resize(size_t(n));
+    for (int i = 0; i < n; ++i) {
+        double r = std::cos(kPi * (i + 0.75) / (n + 0.5)), dp = 1;
+        for (int it = 0; it < 100; ++it) {
+            double p0 = 1, p1 = r;
+            for (int k = 2; k <= n; ++k) {
+                const double p2 = ((2 * k - 1) * r * p1 - (k - 1) * p0) / k;
+                p0 = p1;
+                p1 = p2;
+            }
+            dp = n * (r * p1 - p0) / (r * r - 1);
+            const double step = p1 / dp;
+            r -= step;
+            if (std::abs(step) < 1e-15) break;
+        }
+        x[size_t(i)] = 0.5 * (1 - r);
+        w[size_t(i)] = 1 / ((1 - r * r) * dp * dp);
+    }
+}
+
+// Form factor F_1→2 between two disjoint planar polygons by Stokes' theorem (Sparrow):
+// F = |1/(2π A1) Σ_edges ∮∮ ln r ds1·ds2|, each edge pair by 16×16 Gauss–Legendre. With
+// the polygons a distance >= 1 apart, ln r is analytic on every edge pair and the rule is
+// accurate to about 1e-12.
+double contourFormFactor(const std::vector<Vec3>& p1, const std::vector<Vec3>& p2) {
+    std::vector<double> x, w;
+    gaussLegendre(16, x, w);
+    double sum = 0;
+    for (size_t i = 0; i < p1.size(); ++i) {
+        const Vec3 a0 = p1[i], a1 = p1[(i + 1) % p1.size()];
+        for (size_t j = 0; j < p2.size(); ++j) {
+            const Vec3 b0 = p2[j], b1 = p2[(j + 1) % p2.size()];
+            double edge = 0;
+            for (size_t s = 0; s < x.size(); ++s)
+                for (size_t t = 0; t < x.size(); ++t) {
+                    const Vec3 pa = a0 + (a1 - a0) * x[s], pb = b0 + (b1 - b0) * x[t];
+                    edge += w[s] * w[t] * std::log(length(pa - pb));
+                }
+            sum += edge * dot(a1 - a0, b1 - b0);
+        }
+    }
+    double area = 0;
+    Vec3 areaVector;
+    for (size_t i = 1; i + 1 < p1.size(); ++i)
+        areaVector += cross(p1[i] - p1[0], p1[i + 1] - p1[0]);
+    area = 0.5 * length(areaVector);
+    return std::abs(sum / (2 * kPi * area));
+}
+
+ReferenceOptions withSamples(uint64_t samples) {
+    ReferenceOptions o;
+    o.samples = samples;
+    o.seed = 7;
+    return o;
+}
+
+void expectWithinThreeSe(const ReferenceResult& r, size_t object, double expected, double maxRelSe,
+                         const std::string& what) {
+    for (int c = 0; c < 3; ++c) {
+        const double b = r.radiosity[object][0][c], se = r.stdError[object][0][c];
+        EXPECT_NEAR(b, expected, 3 * se) << what << " channel " << c << " se " << se;
+        EXPECT_LT(se, maxRelSe * expected) << what << " channel " << c;
+        EXPECT_GT(se, 0) << what << " channel " << c;
+    }
+}
+
+}  // namespace
+
+TEST(Reference, ClosedFormsAreRight) {
+    EXPECT_NEAR(parallelRectanglesF(1, 1, 1), 0.19982, 5e-6);
+    EXPECT_NEAR(perpendicularRectanglesF(1, 1, 1), 0.20004, 5e-6);
+    // The contour integral reproduces the closed form for squares, so it can stand in for
+    // the missing closed form of regular 64-gons.
+    EXPECT_NEAR(contourFormFactor({{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}},
+                                  {{0, 0, 1}, {0, 1, 1}, {1, 1, 1}, {1, 0, 1}}),
+                parallelRectanglesF(1, 1, 1), 1e-10);
+}
+
+// Receiver ρ = 1, emitter ρ = 0 with Be = 1: B_receiver = F_receiver→emitter exactly.
+TEST(Reference, ParallelSquares) {
+    const ReferenceResult r = runReference(parallelSquares(1), withSamples(40000));
+    expectWithinThreeSe(r, 1, parallelRectanglesF(1, 1, 1), 3e-3, "receiver");
+    EXPECT_DOUBLE_EQ(r.radiosity[0][0].g, 1.0);  // emitter: B = π·Le exactly
+    EXPECT_EQ(r.stdError[0][0].g, 0.0);
+    EXPECT_DOUBLE_EQ(r.area[1][0], 1.0);
+    EXPECT_NEAR(r.emittedPower.r, 1.0, 1e-12);
+    EXPECT_EQ(r.samplesPerPolygon, 40000u);
+    EXPECT_FALSE(r.budgetExhausted);
+    EXPECT_GT(r.maxRelativeStdError, 0);
+    EXPECT_LT(r.maxRelativeStdError, 3e-3);
+}
+
+// A two-sided receiver's B is the mean of its sides: the lit front (F) and the dark back (0).
+TEST(Reference, TwoSidedReceiverAveragesItsSides) {
+    const ReferenceResult r = runReference(parallelSquares(1, true), withSamples(40000));
+    expectWithinThreeSe(r, 1, 0.5 * parallelRectanglesF(1, 1, 1), 6e-3, "two-sided receiver");
+}
+
+TEST(Reference, PerpendicularSquaresSharingAnEdge) {
+    Scene s;
+    const uint32_t emitter = addMaterial(s, 0, 1 / kPi);
+    const uint32_t receiver = addMaterial(s, 1, 0);
+    addPolygon(s, "floor", emitter, {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}});
+    addPolygon(s, "wall", receiver, {{0, 0, 0}, {0, 1, 0}, {0, 1, 1}, {0, 0, 1}});
+    const ReferenceResult r = runReference(s, withSamples(80000));
+    expectWithinThreeSe(r, 1, perpendicularRectanglesF(1, 1, 1), 5e-3, "wall");
+}
+
+// Disks as regular 64-gons (fanned into triangles, one input polygon each). The exact answer
+// for the polygons comes from the contour integral; the disk formula at the equal-area radii
+// differs from it by the discretisation error, O(1/64²) ≈ 2.5e-4 relative, checked loosely.
+TEST(Reference, CoaxialDisks) {
+    const int sides = 64;
+    const double r1 = 1.0, r2 = 0.5, h = 1.0;
+    Scene s;
+    const uint32_t emitter = addMaterial(s, 0, 1 / kPi);
+    const uint32_t receiver = addMaterial(s, 1, 0);
+    const std::vector<Vec3> e = regularPolygon(r1, 0, sides, true);
+    const std::vector<Vec3> d = regularPolygon(r2, h, sides, false);
+    addPolygon(s, "emitter", emitter, e);
+    addPolygon(s, "receiver", receiver, d);
+    ASSERT_EQ(s.objects[1].faces.size(), size_t(sides - 2));
+
+    const double exact = contourFormFactor(d, e);  // F receiver → emitter
+    const double equalArea = std::sqrt(std::sin(2 * kPi / sides) * sides / (2 * kPi));
+    const double disk = coaxialDisksF(r2 * equalArea, r1 * equalArea, h);
+    EXPECT_NEAR(exact, disk, 1e-3 * disk);
+
+    const ReferenceResult r = runReference(s, withSamples(40000));
+    expectWithinThreeSe(r, 1, exact, 3e-3, "disk receiver");
+}
+
+// A closed room, every wall emitting Le and reflecting ρ: B = π·Le/(1−ρ) everywhere. Paths
+// are ended only by Russian roulette, which keeps the estimate unbiased at any ρ.
+TEST(Reference, Furnace) {
+    for (double rho : {0.5, 0.9, 0.99}) {
+        Scene s;
+        const double le = 0.7;
+        const uint32_t wall = addMaterial(s, rho, le);
+        // Inward faces of the box [0,2]×[0,1]×[0,1.5].
+        const Vec3 c[8] = {{0, 0, 0},   {2, 0, 0},   {2, 1, 0},   {0, 1, 0},
+                           {0, 0, 1.5}, {2, 0, 1.5}, {2, 1, 1.5}, {0, 1, 1.5}};
+        const int quads[6][4] = {{0, 1, 2, 3}, {4, 7, 6, 5}, {0, 4, 5, 1},
+                                 {3, 2, 6, 7}, {0, 3, 7, 4}, {1, 5, 6, 2}};
+        for (int q = 0; q < 6; ++q)
+            addPolygon(s, "wall" + std::to_string(q), wall,
+                       {c[quads[q][0]], c[quads[q][1]], c[quads[q][2]], c[quads[q][3]]});
+        for (const Object& o : s.objects) {
+            const Vec3 n = faceNormal(o, o.faces[0]);
+            EXPECT_LT(dot(n, faceCentroid(o, o.faces[0]) - Vec3{1, 0.5, 0.75}), 0) << o.name;
+        }
+        const ReferenceResult r = runReference(s, withSamples(rho < 0.8    ? 8000
+                                                              : rho < 0.95 ? 12000
+                                                                           : 6000));
+        const double expected = kPi * le / (1 - rho);
+        for (size_t o = 0; o < 6; ++o)
+            expectWithinThreeSe(r, o, expected, rho < 0.95 ? 0.012 : 0.02,
+                                "rho " + std::to_string(rho) + " wall " + std::to_string(o));
+    }
+}
+
+// A point light of intensity I at height h over the centre of a square [−a,a]², ρ = 1: the
+// mean irradiance is I·Ω/A, Ω = 4·asin(a²/(a²+h²)) the solid angle of the square from the
+// light (∫ h/r³ dA = Ω).
+TEST(Reference, PointLightOverASquare) {
+    const double a = 0.8, h = 0.6, intensity = 3.0;
+    Scene s;
+    addPolygon(s, "plane", addMaterial(s, 1, 0), {{-a, -a, 0}, {a, -a, 0}, {a, a, 0}, {-a, a, 0}});
+    Light light;
+    light.name = "bulb";
+    light.position = {0, 0, h};
+    light.intensity = Rgb(intensity);
+    s.lights.push_back(light);
+    const ReferenceResult r = runReference(s, withSamples(40000));
+    const double omega = 4 * std::asin(a * a / (a * a + h * h));
+    expectWithinThreeSe(r, 0, intensity * omega / (4 * a * a), 3e-3, "plane");
+    EXPECT_NEAR(r.emittedPower.r, 4 * kPi * intensity, 1e-12);
+}
+
+// A spot pointing down at the square: the expected mean irradiance by a 1000² midpoint rule
+// of I(θ)·h/r³ over the square. The integrand is C¹ (the smoothstep edge), so the rule errs
+// by O(cell²) ≈ 1e-6 relative, far below the reference's standard error.
+TEST(Reference, SpotLightOverASquare) {
+    const double a = 1.0, h = 1.0;
+    Scene s;
+    addPolygon(s, "plane", addMaterial(s, 1, 0), {{-a, -a, 0}, {a, -a, 0}, {a, a, 0}, {-a, a, 0}});
+    Light light;
+    light.name = "spot";
+    light.type = LightType::Spot;
+    light.position = {0.1, 0, h};
+    light.direction = {0, 0, -1};
+    light.intensity = Rgb(2, 1, 0.5);
+    light.coneDeg = 35;
+    light.falloffDeg = 15;
+    s.lights.push_back(light);
+    const int n = 1000;
+    Rgb sum;
+    for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j) {
+            const Vec3 x{-a + 2 * a * (i + 0.5) / n, -a + 2 * a * (j + 0.5) / n, 0};
+            const Vec3 d = x - light.position;
+            const double r2 = lengthSquared(d);
+            sum +=
+                lightIntensity(light, d) * (h / (r2 * std::sqrt(r2)) * (2 * a / n) * (2 * a / n));
+        }
+    const Rgb expected = sum / (4 * a * a);
+    const ReferenceResult r = runReference(s, withSamples(60000));
+    for (int c = 0; c < 3; ++c) {
+        EXPECT_NEAR(r.radiosity[0][0][c], expected[c], 3 * r.stdError[0][0][c]) << c;
+        EXPECT_LT(r.stdError[0][0][c], 0.01 * expected[c]) << c;
+    }
+}
+
+// A glossy (Phong) receiver over the emitter square. Its exitance is
+// M(x) = ∫ Le·cosθx·cosθy/r²·ρ(θx) dA_y with ρ(θ) the directional albedo, integrated here
+// by a 24⁴ midpoint rule with ρ tabulated on 4096 angles (linear interpolation, error
+// O(1e-7)). The same rule with ρ = 1 reproduces F = 0.19982 (checked), which bounds its
+// error well below the reference's standard error.
+TEST(Reference, GlossyReceiver) {
+    Scene s = parallelSquares(1);
+    Material& m = s.materials[1];
+    m.model = BrdfModel::Phong;
+    m.diffuse = Rgb(0.2);
+    m.specular = Rgb(0.75);
+    m.exponent = 30;
+
+    const Vec3 n{0, 0, -1};
+    const int table = 4096;
+    std::vector<double> albedo(table + 1);
+    for (int k = 0; k <= table; ++k) {
+        const double theta = 0.5 * kPi * k / table;
+        albedo[size_t(k)] = directionalAlbedo(m, n, {std::sin(theta), 0, -std::cos(theta)}, 4000).r;
+    }
+    auto rho = [&](double cosTheta) {
+        const double u = std::acos(std::min(1.0, cosTheta)) / (0.5 * kPi) * table;
+        const int k = std::min(table - 1, int(u));
+        return albedo[size_t(k)] + (u - k) * (albedo[size_t(k + 1)] - albedo[size_t(k)]);
+    };
+    auto integrate = [](const std::function<double(double)>& weight) {
+        const int q = 24;
+        double sum = 0;
+        for (int i = 0; i < q; ++i)
+            for (int j = 0; j < q; ++j)
+                for (int k = 0; k < q; ++k)
+                    for (int l = 0; l < q; ++l) {
+                        const Vec3 x{(i + 0.5) / q, (j + 0.5) / q, 1};
+                        const Vec3 y{(k + 0.5) / q, (l + 0.5) / q, 0};
+                        const double r2 = lengthSquared(x - y);
+                        const double cosTheta = 1 / std::sqrt(r2);  // same at both ends
+                        sum += cosTheta * cosTheta / r2 * weight(cosTheta);
+                    }
+        return sum / (kPi * double(q * q) * double(q * q));  // Le = 1/π, areas 1
+    };
+    ASSERT_NEAR(integrate([](double) { return 1.0; }), parallelRectanglesF(1, 1, 1), 2e-4);
+    const double expected = integrate(rho);
+
+    const ReferenceResult r = runReference(s, withSamples(100000));
+    expectWithinThreeSe(r, 1, expected, 6e-3, "glossy receiver");
+}
+
+TEST(Reference, DeterministicAcrossThreadCounts) {
+    const Scene s = parallelSquares(0.5);
+    ReferenceOptions o = withSamples(3000);
+    o.threads = 1;
+    const ReferenceResult one = runReference(s, o);
+    o.threads = 2;
+    const ReferenceResult two = runReference(s, o);
+    for (size_t obj = 0; obj < 2; ++obj)
+        for (int c = 0; c < 3; ++c) {
+            EXPECT_EQ(one.radiosity[obj][0][c], two.radiosity[obj][0][c]) << obj;
+            EXPECT_EQ(one.stdError[obj][0][c], two.stdError[obj][0][c]) << obj;
+        }
+    o.seed = 8;
+    const ReferenceResult other = runReference(s, o);
+    EXPECT_NE(other.radiosity[1][0].r, one.radiosity[1][0].r);
+}
+
+TEST(Reference, TimeBudgetStopsEarlyWithValidEstimates) {
+    ReferenceOptions o = withSamples(1000000000);
+    o.timeBudgetSeconds = 0.2;
+    const ReferenceResult r = runReference(parallelSquares(1), o);
+    EXPECT_TRUE(r.budgetExhausted);
+    EXPECT_LT(r.samplesPerPolygon, o.samples);
+    EXPECT_GE(r.samplesPerPolygon, 2u);
+    const double b = r.radiosity[1][0].r, se = r.stdError[1][0].r;
+    EXPECT_GT(se, 0);
+    EXPECT_NEAR(b, parallelRectanglesF(1, 1, 1), 3 * se);
+}
+
+// Inside the furnace every primary ray sees radiance B/π = Le/(1−ρ); pixels are independent
+// estimates of it, so their mean is held to three standard errors of the pixel spread.
+TEST(Reference, ImageOfAFurnace) {
+    Scene s;
+    const double le = 0.5, rho = 0.5;
+    const uint32_t wall = addMaterial(s, rho, le);
+    const Vec3 c[8] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0},
+                       {0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}};
+    const int quads[6][4] = {{0, 1, 2, 3}, {4, 7, 6, 5}, {0, 4, 5, 1},
+                             {3, 2, 6, 7}, {0, 3, 7, 4}, {1, 5, 6, 2}};
+    for (int q = 0; q < 6; ++q)
+        addPolygon(s, "wall" + std::to_string(q), wall,
+                   {c[quads[q][0]], c[quads[q][1]], c[quads[q][2]], c[quads[q][3]]});
+    s.camera = Camera{{0.5, 0.5, 0.9}, {0.5, 0.4, 0}, {0, 1, 0}, 70, 24, 16};
+    ReferenceOptions o = withSamples(2);
+    o.image = true;
+    o.spp = 4;
+    const ReferenceResult r = runReference(s, o);
+    ASSERT_EQ(r.imageWidth, 24);
+    ASSERT_EQ(r.imageHeight, 16);
+    ASSERT_EQ(r.image.size(), size_t(24 * 16 * 3));
+    EXPECT_EQ(r.imageSpp, 4);
+    double sum = 0, sum2 = 0;
+    const size_t n = r.image.size();
+    for (float v : r.image) {
+        sum += v;
+        sum2 += double(v) * v;
+    }
+    const double mean = sum / n, se = std::sqrt((sum2 / n - mean * mean) / (n - 1));
+    EXPECT_NEAR(mean, le / (1 - rho), 3 * se);
+    EXPECT_LT(se, 0.02 * le / (1 - rho));
+}
+
+// Pixel (0,0) is the top-left: a camera looking down −z with up +y sees the quadrant
+// x < 0, y > 0 of a wall there; right = forward × up.
+TEST(Reference, ImageOrientation) {
+    Scene s;
+    const Rgb colours[4] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {1, 1, 0}};  // TL, TR, BL, BR
+    const double x0[4] = {-1, 0, -1, 0}, y0[4] = {0, 0, -1, -1};
+    for (int q = 0; q < 4; ++q) {
+        Material m;
+        m.name = "q" + std::to_string(q);
+        m.diffuse = Rgb(0);
+        m.emission = colours[q];
+        s.materials.push_back(m);
+        addPolygon(s, m.name, uint32_t(q),
+                   {{x0[q], y0[q], 0},
+                    {x0[q] + 1, y0[q], 0},
+                    {x0[q] + 1, y0[q] + 1, 0},
+                    {x0[q], y0[q] + 1, 0}});
+    }
+    s.camera = Camera{{0, 0, 1}, {0, 0, 0}, {0, 1, 0}, 60, 8, 6};
+    ReferenceOptions o = withSamples(2);
+    o.image = true;
+    o.spp = 1;
+    const ReferenceResult r = runReference(s, o);
+    auto pixel = [&](int x, int y) {
+        const size_t i = 3 * (size_t(y) * 8 + size_t(x));
+        return Rgb(r.image[i], r.image[i + 1], r.image[i + 2]);
+    };
+    const int corners[4][2] = {{0, 0}, {7, 0}, {0, 5}, {7, 5}};
+    for (int q = 0; q < 4; ++q)
+        for (int c = 0; c < 3; ++c)
+            EXPECT_FLOAT_EQ(pixel(corners[q][0], corners[q][1])[c], colours[q][c])
+                << "quadrant " << q;
+}
+
+namespace {
+void expectError(const std::function<void()>& run, const std::string& fragment) {
+    try {
+        run();
+        ADD_FAILURE() << "expected an error containing '" << fragment << "'";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
+    }
+}
+}  // namespace
+
+TEST(Reference, RejectsBadOptionsAndScenes) {
+    const Scene s = parallelSquares(1);
+    expectError([&] { runReference(s, withSamples(1)); }, "samples = 1 is below 2");
+    ReferenceOptions o = withSamples(8);
+    o.threads = -1;
+    expectError([&] { runReference(s, o); }, "threads = -1 is negative");
+    o = withSamples(8);
+    o.timeBudgetSeconds = -1;
+    expectError([&] { runReference(s, o); }, "time budget");
+    o = withSamples(8);
+    o.image = true;
+    expectError([&] { runReference(s, o); }, "the reference image needs a camera");
+    Scene sh = s;
+    Light light;
+    light.name = "dome";
+    light.type = LightType::ShDistribution;
+    light.shCoefficients.assign(3, Rgb(1));
+    sh.lights.push_back(light);
+    expectError([&] { runReference(sh, withSamples(8)); }, "light 'dome': 3 SH coefficients");
+}
+
+TEST(Reference, CancelledByProgress) {
+    EXPECT_THROW(runReference(parallelSquares(1), withSamples(64),
+                              [](const std::string&, double) { return false; }),
+                 Cancelled);
+}
+
+namespace {
+
+struct CommandResult {
+    int status = -1;
+    std::string output;
+};
+
+CommandResult runCommand(const std::string& arguments) {
+    const std::string command = std::string(DIRCLUST_CLI) + " " + arguments + " 2>&1";
+    CommandResult r;
+    FILE* pipe = ::popen(command.c_str(), "r");
+    if (!pipe) return r;
+    char buffer[4096];
+    size_t n;
+    while ((n = std::fread(buffer, 1, sizeof buffer, pipe)) > 0) r.output.append(buffer, n);
+    const int status = ::pclose(pipe);
+    r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    return r;
+}
+
+std::string readText(const std::filesystem::path& path) {
+    std::ifstream in(path, std::ios::binary);
+    std::ostringstream s;
+    s << in.rdbuf();
+    return s.str();
+}
+
+}  // namespace
+
+// `dirclust reference` and `dirclust compare` end to end on the parallel squares.
+TEST(Reference, CommandLine) {
+    namespace fs = std::filesystem;
+    const fs::path dir =
+        fs::temp_directory_path() / ("dirclust_reference_cli_" + std::to_string(::getpid()));
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    std::ofstream(dir / "scene.json") << R"({
+  "format": "dirclust-scene/1",
+  "camera": {"eye": [0.5, 0.5, 0.9], "target": [0.5, 0.5, 0], "up": [0, 1, 0],
+             "vfov_deg": 60, "resolution": [8, 6]},
+  "materials": {"lamp": {"reflectance": [0, 0, 0], "emission": [0.3183098861837907, 0.3183098861837907, 0.3183098861837907]},
+                "white": {"reflectance": [1, 1, 1]}},
+  "objects": [
+    {"name": "emitter", "material": "lamp", "quad": [[0,0,0],[1,0,0],[1,1,0],[0,1,0]]},
+    {"name": "receiver", "material": "white", "quad": [[0,0,1],[0,1,1],[1,1,1],[1,0,1]]}
+  ]
+})";
+    const fs::path out = dir / "out";
+    const CommandResult run =
+        runCommand("-q reference " + (dir / "scene.json").string() + " --out " + out.string() +
+                   " --samples 4000 --seed 3 --image --spp 2");
+    ASSERT_EQ(run.status, 0) << run.output;
+    EXPECT_EQ(run.output, "");  // quiet
+    const std::string faces = readText(out / "faces.csv");
+    EXPECT_EQ(faces.substr(0, faces.find('\n')), "object,face,area,r,g,b,se_r,se_g,se_b");
+    const nlohmann::json report = nlohmann::json::parse(readText(out / "report.json"));
+    EXPECT_EQ(report["method"], "monte-carlo");
+    EXPECT_EQ(report["samples"], 4000);
+    EXPECT_EQ(report["seed"], 3);
+    EXPECT_EQ(report["input"]["polygons"], 2);
+    for (const char* key : {"load", "solve", "export", "total"})
+        EXPECT_TRUE(report["timing_s"][key].is_number()) << key;
+    ASSERT_EQ(report["objects"].size(), 2u);
+    EXPECT_EQ(report["objects"][1]["name"], "receiver");
+    const double b = report["objects"][1]["radiosity"][0], se = report["objects"][1]["se"][0];
+    EXPECT_NEAR(b, parallelRectanglesF(1, 1, 1), 3 * se);
+    EXPECT_GT(report["reference"]["max_rel_se"].get<double>(), 0);
+    EXPECT_TRUE(fs::exists(out / "render.exr"));
+    for (const auto& entry : fs::directory_iterator(out))  // nothing staged is left behind
+        EXPECT_EQ(entry.path().filename().string().rfind(".dirclust-tmp", 0), std::string::npos);
+
+    const CommandResult same = runCommand("compare " + out.string() + " " + out.string());
+    ASSERT_EQ(same.status, 0) << same.output;
+    const nlohmann::json doc = nlohmann::json::parse(same.output);
+    EXPECT_EQ(doc["rel_rms"], 0.0);
+    EXPECT_EQ(doc["image"]["rel_rms"], 0.0);
+    // Noise floor sqrt(Σ A|se|² / Σ A|B|²): the emitter has B = (1,1,1) exactly and se = 0.
+    EXPECT_NEAR(doc["reference_noise_rel_rms"].get<double>(), se / std::sqrt(1 + b * b), 1e-6 * se);
+
+    const CommandResult bad = runCommand("reference " + (dir / "scene.json").string() + " --out " +
+                                         (dir / "bad").string() + " --samples 1");
+    EXPECT_EQ(bad.status, 1);
+    EXPECT_NE(bad.output.find("--samples = '1' is below 2"), std::string::npos) << bad.output;
+    EXPECT_FALSE(fs::exists(dir / "bad"));
+    fs::remove_all(dir);
+}
