@@ -23,6 +23,7 @@ struct SolveArgs {
     int shOrder = 2, rays = 4, threads = 0;
     double epsilon = 1e-3, timeBudget = 0;
     uint64_t seed = 1, maxMemory = 0;
+    bool summary = false;
     CLI::Option *clusteringOpt = nullptr, *shOrderOpt = nullptr, *epsilonOpt = nullptr, *visibilityOpt = nullptr,
                 *raysOpt = nullptr;
 };
@@ -149,6 +150,14 @@ void runSolve(const SolveArgs& a, const Globals& globals) {
     stage.writeText("report.json", r.dump(2) + "\n");
     if (interrupted()) throw Cancelled();
     stage.commit();
+    if (a.summary) {
+        std::printf("%-24s %12s  %s\n", "object", "area", "radiosity B (r, g, b)");
+        for (const auto& o : objects)
+            std::printf("%-24s %12.6g  %.6g, %.6g, %.6g\n", o["name"].get<std::string>().c_str(), o["area"].get<double>(),
+                        o["radiosity"][0].get<double>(), o["radiosity"][1].get<double>(), o["radiosity"][2].get<double>());
+        std::printf("energy: emitted %.6g, absorbed %.6g, escaped %.6g (balance %.2g)\n", st.emitted, st.absorbed,
+                    st.escaped, st.balanceRel);
+    }
     if (!globals.quiet)
         std::fprintf(stderr,
                      "solved %s: %zu polygons, %llu clusters, %llu elements, %llu links, %d iterations "
@@ -176,6 +185,7 @@ void addSolveCommand(CLI::App& app, Globals& globals) {
     sub->add_option("--threads", args->threads, "Worker threads (0 = all)");
     sub->add_option("--seed", args->seed, "Random seed for visibility samples");
     sub->add_option("--max-memory", args->maxMemory, "Stop refinement before using this many bytes (default: half of RAM)");
+    sub->add_flag("--summary", args->summary, "Print per-object radiosity and the energy balance on stdout");
     sub->callback([args, &globals] { runSolve(*args, globals); });
 }
 

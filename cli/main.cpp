@@ -56,6 +56,7 @@ int main(int argc, char** argv) {
     CLI::App app{"dirclust: global illumination by hierarchical radiosity with directional "
                  "clustering"};
     app.require_subcommand(1);
+    app.fallthrough();  // --quiet is accepted after the subcommand too
     cli::Globals globals;
     app.add_flag("--quiet,-q", globals.quiet, "No progress output");
     cli::addSolveCommand(app, globals);

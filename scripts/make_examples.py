@@ -92,7 +92,7 @@ def cubes():
         for j in range(n):
             for i in range(n):
                 a = j*(n+1)+i+1; b = a+1; c = a+n+2; d = a+n+1
-                f.write(f"f {a} {d} {c} {b}\n")   # normal -y
+                f.write(f"f {a} {b} {c} {d}\n")   # (v1-v0)x(v2-v0) = -y: faces the cubes below
     objects.append({"name": "ceiling", "material": "ceiling", "mesh": "ceiling.obj"})
     k = 0
     m = 9; size = 0.07; pitch = 1.0 / m

@@ -8,6 +8,7 @@
 
 #include <tbb/parallel_for.h>
 
+#include "dirclust/light.h"
 #include "solver_impl.h"
 
 namespace dirclust::detail {
@@ -84,6 +85,24 @@ bool Impl::refinePass(double epsilon, double deadline) {
                 estimate = intensity(s, w, false).maxComponent() * l.transfer * projectedArea(r, -w) * rho;
             }
             bool refine = estimate > threshold;
+            if (!refine && refKind(s) == NodeKind::Light && canSubdivide(r)) {
+                // A narrow spot can miss every sample point of a large receiver that its cone
+                // still crosses: bound the transfer by the peak intensity at the nearest
+                // distance when the cone meets the receiver's bounding sphere.
+                const Light& light = lights[refIndex(s)];
+                const Vec3 toR = centerOf(r) - light.position;
+                const double d = length(toR), rr = radiusOf(r);
+                bool inCone = true;
+                if (light.type == LightType::Spot && d > rr) {
+                    const double angle = std::acos(std::clamp(dot(light.direction, toR / d), -1.0, 1.0));
+                    inCone = angle - std::asin(std::min(1.0, rr / d)) < light.coneDeg * kPi / 180;
+                }
+                if (inCone) {
+                    const double dmin = std::max(d - rr, 1e-3 * rr);
+                    const double bound = intensityBound(s).maxComponent() * areaOf(r) * rho / (dmin * dmin);
+                    refine = bound > threshold;
+                }
+            }
             if (!refine && (refKind(s) == NodeKind::Cluster || refKind(r) == NodeKind::Cluster)) {
                 // Too close for a point-to-point estimate: refine if the bound on the transfer
                 // (maximum intensity, minimum distance, whole projected area) is significant.

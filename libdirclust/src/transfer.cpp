@@ -25,6 +25,16 @@ struct Rng {
     double uniform() { return double(next() >> 11) * (1.0 / 9007199254740992.0); }
 };
 
+/// Parameter t in [0,1] at which the segment o + t·d (o inside the box) leaves the box.
+double segmentExit(const Vec3& o, const Vec3& d, const Vec3& lo, const Vec3& hi) {
+    double t = 1;
+    for (int a = 0; a < 3; ++a) {
+        if (d[a] > 0) t = std::min(t, (hi[a] - o[a]) / d[a]);
+        else if (d[a] < 0) t = std::min(t, (lo[a] - o[a]) / d[a]);
+    }
+    return std::max(0.0, t);
+}
+
 uint64_t hashLink(uint64_t seed, NodeRef s, NodeRef r) {
     Rng rng(seed ^ (uint64_t(s) << 32 | r));
     rng.next();
@@ -35,7 +45,14 @@ uint64_t hashLink(uint64_t seed, NodeRef s, NodeRef r) {
 
 Rgb Impl::intensity(NodeRef r, const Vec3& w, bool unit) const {
     switch (refKind(r)) {
-        case NodeKind::Light: return unit ? Rgb() : lightIntensity(lights[refIndex(r)], w);
+        case NodeKind::Light: {
+            // Point and spot lights: the spot's angular profile is part of the link's
+            // transfer (averaged over the receiver's sample points), so only the colour
+            // intensity is returned here.
+            const Light& l = lights[refIndex(r)];
+            if (unit) return Rgb();
+            return l.type == LightType::ShDistribution ? lightIntensity(l, w) : l.intensity;
+        }
         case NodeKind::Element: {
             const Element& e = elements[refIndex(r)];
             const double cosine = dot(e.normal, w);
@@ -219,12 +236,14 @@ void Impl::evaluateLink(Link& link) const {
         const int batch = std::min(64, n - base);
         for (int j = 0; j < batch; ++j) {
             const int k = base + j;
-            // Receiver points at stratum centres (a midpoint rule without noise), source
-            // points jittered within strata.
-            const double su = ((k % strata) + 0.5) / strata, sv = (((k / strata) % strata) + 0.5) / strata;
+            // Receiver and source points jittered within strata: an unbiased stratified
+            // estimate. (Stratum centres would alias with regular occluders, such as a grid
+            // of cubes whose gaps line up with them, and bias the visibility.)
+            const double su = ((k % strata) + rng.uniform()) / strata;
+            const double sv = (((k / strata) % strata) + rng.uniform()) / strata;
             const double ju = ((k % strata) + rng.uniform()) / strata;
             const double jv = (((k / strata) % strata) + rng.uniform()) / strata;
-            const Vec3 x = samplePoint(r, su, sv, (k + 0.5) / n);
+            const Vec3 x = samplePoint(r, su, sv, (k + rng.uniform()) / n);
             const Vec3 y = samplePoint(s, ju, jv, rng.uniform());
             if (exact) {
                 const Element& es = elements[refIndex(s)];
@@ -234,6 +253,8 @@ void Impl::evaluateLink(Link& link) const {
                 // Point-to-point factor 1/r², bounded as r → 0 by the disk form
                 // 1/(r² + P_s/π) so close objects can never gain energy.
                 kernel[j] = 1.0 / (lengthSquared(x - y) + sourceArea * kInvPi);
+                if (refKind(s) == NodeKind::Light && lights[refIndex(s)].type == LightType::Spot)
+                    kernel[j] *= spotProfile(lights[refIndex(s)], dot(lights[refIndex(s)].direction, normalize(x - y)));
             }
             Segment& seg = segments[j];
             seg.origin = y;
@@ -241,8 +262,22 @@ void Impl::evaluateLink(Link& link) const {
             const double len = length(seg.direction);
             // Offsets relative to the segment and the scene keep the test scale-invariant.
             const double eps = std::min(1e-4, 1e-6 * scale / std::max(len, 1e-300));
-            seg.tNear = float(eps);
-            seg.tFar = float(1 - eps);
+            double t0 = eps, t1 = 1 - eps;
+            // Visibility between clusters is what lies between them (paper 3.2: intra-
+            // cluster visibility is not treated; a cluster's intensity already counts only
+            // surfaces facing the receiver): the parts of the segment inside the source's
+            // and the receiver's bounds are not tested, or the cluster's own surfaces facing
+            // away would shadow the ones that radiate.
+            if (refKind(s) == NodeKind::Cluster) {
+                const Cluster& c = clusters[refIndex(s)];
+                t0 = std::max(t0, segmentExit(y, x - y, c.lo, c.hi));
+            }
+            if (refKind(r) == NodeKind::Cluster) {
+                const Cluster& c = clusters[refIndex(r)];
+                t1 = std::min(t1, 1.0 - segmentExit(x, y - x, c.lo, c.hi));
+            }
+            seg.tNear = float(t0);
+            seg.tFar = float(std::max(t0, t1));
         }
         uint8_t blocked[64];
         if (options.visibility == VisibilityMode::Rays) {
