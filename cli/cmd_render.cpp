@@ -1,13 +1,119 @@
-// Placeholder: registers the subcommand so scripts get a clear message until it lands.
+// dirclust render SCENE|DIR --out IMAGE.exr [--width W --height H] [--samples N]
+//
+// With a solve's output directory: loads DIR/solution.bin and the scene named by
+// DIR/report.json "scene". With a scene file: solves it first with the scene's solver
+// defaults (the `solver` block; SolverOptions defaults otherwise). Renders from the scene
+// camera (renderSolution, render.h) to a linear Rec.709 EXR.
+#include <filesystem>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
 #include "commands.h"
 #include "dirclust/error.h"
+#include "dirclust/io/exr_image.h"
+#include "dirclust/io/output_stage.h"
+#include "dirclust/io/scene_io.h"
+#include "dirclust/io/solution_io.h"
+#include "dirclust/render.h"
+#include "dirclust/solver.h"
+
+namespace fs = std::filesystem;
 
 namespace dirclust::cli {
 
-void addRenderCommand(CLI::App& app, Globals&) {
-    CLI::App* sub = app.add_subcommand("render", "(not available yet)");
-    sub->allow_extras();
-    sub->callback([] { throw Error("dirclust render: not available in this build yet"); });
+namespace {
+
+struct RenderArgs {
+    std::string input;
+    std::string out;
+    int width = 0, height = 0;
+    int samples = 2;
+    bool half = false;
+};
+
+fs::path sceneFromReport(const fs::path& dir) {
+    const fs::path reportPath = dir / "report.json";
+    std::ifstream in(reportPath);
+    if (!in) throw Error(reportPath.string() + ": cannot open (is " + dir.string() +
+                         " the output directory of dirclust solve?)");
+    nlohmann::json report;
+    try {
+        in >> report;
+    } catch (const std::exception& e) {
+        throw Error(reportPath.string() + ": not valid JSON: " + e.what());
+    }
+    if (!report.contains("scene") || !report["scene"].is_string())
+        throw Error(reportPath.string() + ": key \"scene\" is missing or not a string");
+    const fs::path scene = report["scene"].get<std::string>();
+    if (scene.is_absolute() || fs::exists(scene)) return scene;
+    if (fs::exists(dir / scene)) return dir / scene;
+    throw Error(reportPath.string() + ": scene = \"" + scene.string() +
+                "\" does not exist (relative to the working directory or to " + dir.string() + ")");
+}
+
+void run(const RenderArgs& args, const Globals& globals) {
+    const fs::path input = args.input;
+    if (!fs::exists(input)) throw Error(args.input + ": no such file or directory");
+    if ((args.width > 0) != (args.height > 0))
+        throw Error("dirclust render: give both --width and --height, or neither");
+    Scene scene;
+    Solution solution;
+    if (fs::is_directory(input)) {
+        scene = io::loadScene(sceneFromReport(input));
+        const fs::path solutionPath = input / "solution.bin";
+        solution = io::loadSolution(solutionPath);
+        io::checkSolutionMatchesScene(scene, solution, solutionPath.string());
+    } else {
+        scene = io::loadScene(input);
+        if (!scene.camera)
+            throw Error(scene.path + ": the scene has no camera (key \"camera\"), so there is no view to render");
+        for (const std::string& w : scene.warnings) log(LogLevel::Warning, w);
+        SolverOptions opt;
+        if (scene.solver.clustering) opt.clustering = parseClustering(*scene.solver.clustering);
+        if (scene.solver.shOrder) opt.shOrder = *scene.solver.shOrder;
+        if (scene.solver.epsilon) opt.epsilon = *scene.solver.epsilon;
+        if (scene.solver.visibility) opt.visibility = parseVisibility(*scene.solver.visibility);
+        if (scene.solver.rays) opt.rays = *scene.solver.rays;
+        opt.validate();
+        Solver solver(scene, opt);
+        solver.solve(makeProgress(globals));
+        if (interrupted()) throw Cancelled();
+        solution = solver.solution();
+    }
+    if (!scene.camera)
+        throw Error(scene.path + ": the scene has no camera (key \"camera\"), so there is no view to render");
+    const Camera& camera = *scene.camera;
+    const int width = args.width > 0 ? args.width : camera.width;
+    const int height = args.height > 0 ? args.height : camera.height;
+    RenderOptions options;
+    options.samplesPerAxis = args.samples;
+    const Image image = renderSolution(scene, solution, camera, width, height, options);
+
+    const fs::path out = args.out;
+    const fs::path dir = out.has_parent_path() ? out.parent_path() : fs::path(".");
+    io::OutputStage stage(dir);
+    io::writeExrRgb(stage.path(out.filename().string()), width, height, image.rgb, args.half);
+    stage.commit();
+}
+
+}  // namespace
+
+void addRenderCommand(CLI::App& app, Globals& globals) {
+    auto args = std::make_shared<RenderArgs>();
+    CLI::App* sub = app.add_subcommand(
+        "render", "Render a solution (a solve's DIR, or a SCENE solved first) from the scene camera to a linear EXR");
+    sub->add_option("input", args->input, "Scene file (solved first) or output directory of dirclust solve")
+        ->required();
+    sub->add_option("--out", args->out, "Image to write (.exr, linear Rec.709)")->required();
+    sub->add_option("--width", args->width, "Image width (default: the camera's resolution)")
+        ->check(CLI::Range(1, 16384));
+    sub->add_option("--height", args->height, "Image height (default: the camera's resolution)")
+        ->check(CLI::Range(1, 16384));
+    sub->add_option("--samples", args->samples, "Stratified samples per pixel axis (n x n)")
+        ->check(CLI::Range(1, 16));
+    sub->add_flag("--half", args->half, "16-bit half channels instead of 32-bit float");
+    sub->callback([args, &globals] { run(*args, globals); });
 }
 
 }  // namespace dirclust::cli

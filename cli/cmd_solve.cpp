@@ -23,7 +23,10 @@ struct SolveArgs {
     int shOrder = 2, rays = 4, threads = 0;
     double epsilon = 1e-3, timeBudget = 0;
     uint64_t seed = 1, maxMemory = 0;
-    bool summary = false;
+    bool summary = false, noExports = false, floatExr = false;
+    int lightmapSize = 256;
+    double texelsPerUnit = 0;
+    std::string colorSpace = "lin_rec709", directional = "none";
     CLI::Option *clusteringOpt = nullptr, *shOrderOpt = nullptr, *epsilonOpt = nullptr, *visibilityOpt = nullptr,
                 *raysOpt = nullptr;
 };
@@ -87,7 +90,17 @@ void runSolve(const SolveArgs& a, const Globals& globals) {
 
     const auto t2 = std::chrono::steady_clock::now();
     stage.writeText("faces.csv", io::formatFacesCsv(scene, solution.polygonRadiosity, solution.polygonArea, nullptr));
-    const ExportSummary exported = writeSolveOutputs(stage, a.scene, scene, solution, globals);
+    ExportOptions eo;
+    eo.exports = !a.noExports;
+    eo.lightmaps.maxSize = a.lightmapSize;
+    eo.lightmaps.texelsPerUnit = a.texelsPerUnit;
+    eo.lightmaps.colorSpace = a.colorSpace;
+    eo.lightmaps.halfFloat = !a.floatExr;
+    if (a.directional != "none" && a.directional != "sh1")
+        throw Error("--directional = \"" + a.directional + "\" is not one of none, sh1");
+    eo.lightmaps.directionalSh1 = a.directional == "sh1";
+    eo.lightmaps.validate();
+    const ExportSummary exported = writeSolveOutputs(stage, scene, solution, eo, makeProgress(globals));
     const double tExport = secondsSince(t2);
 
     nlohmann::ordered_json r;
@@ -147,6 +160,7 @@ void runSolve(const SolveArgs& a, const Globals& globals) {
     }
     r["objects"] = objects;
     r["outputs"] = exported.files;
+    r["timing_s"]["export"] = tExport;
     stage.writeText("report.json", r.dump(2) + "\n");
     if (interrupted()) throw Cancelled();
     stage.commit();
@@ -186,6 +200,12 @@ void addSolveCommand(CLI::App& app, Globals& globals) {
     sub->add_option("--seed", args->seed, "Random seed for visibility samples");
     sub->add_option("--max-memory", args->maxMemory, "Stop refinement before using this many bytes (default: half of RAM)");
     sub->add_flag("--summary", args->summary, "Print per-object radiosity and the energy balance on stdout");
+    sub->add_flag("--no-exports", args->noExports, "Write only report.json, faces.csv and solution.bin");
+    sub->add_option("--lightmap-size", args->lightmapSize, "Largest lightmap atlas side in texels (default 256)");
+    sub->add_option("--texels-per-unit", args->texelsPerUnit, "Lightmap texel density (overrides --lightmap-size)");
+    sub->add_option("--color-space", args->colorSpace, "Lightmap colour space in the OCIO config (default lin_rec709)");
+    sub->add_flag("--float", args->floatExr, "32-bit float lightmaps (default half)");
+    sub->add_option("--directional", args->directional, "Directional lightmap channels: none | sh1");
     sub->callback([args, &globals] { runSolve(*args, globals); });
 }
 

@@ -5,17 +5,27 @@
 #include <vector>
 
 #include "commands.h"
+#include "dirclust/io/lightmap.h"
 #include "dirclust/io/output_stage.h"
 #include "dirclust/scene.h"
 #include "dirclust/solution.h"
 
 namespace dirclust::cli {
 
-struct ExportSummary {
-    std::vector<std::string> files;  ///< relative paths written
+struct ExportOptions {
+    bool exports = true;          ///< false: only report.json, faces.csv and solution.bin
+    io::LightmapOptions lightmaps;
+    int renderWidth = 0, renderHeight = 0;  ///< 0 = the camera's resolution
 };
 
-ExportSummary writeSolveOutputs(const io::OutputStage& stage, const std::string& scenePath, const Scene& scene,
-                                const Solution& solution, const Globals& globals);
+struct ExportSummary {
+    std::vector<std::string> files;  ///< relative paths written
+    double seconds = 0;
+};
+
+/// Writes solution.bin, lightmaps/, scene.pov, scene_physical.pov, scene.usda, scene.ply
+/// and render.exr (when the scene has a camera) into the stage.
+ExportSummary writeSolveOutputs(const io::OutputStage& stage, const Scene& scene, const Solution& solution,
+                                const ExportOptions& options, const ProgressCallback& progress);
 
 }  // namespace dirclust::cli

@@ -11,6 +11,8 @@ namespace dirclust {
 
 namespace {
 
+Vec2 operator*(const Vec2& a, double s) { return {a.u * s, a.v * s}; }
+Vec2 operator+(const Vec2& a, const Vec2& b) { return {a.u + b.u, a.v + b.v}; }
 
 // Corner weights of leaf-local coordinates (see ElementLocation).
 void cornerWeights(int count, const Vec2& p, double* w) {
@@ -84,6 +86,14 @@ double outside(int count, const Vec2& p) {
     else d += std::max(0.0, p.u - 1) + std::max(0.0, p.v - 1);
     return d;
 }
+
+// Dunavant's 7-point rule on the triangle (degree 5): barycentrics (b1, b2) and weights.
+constexpr double kTriA = 0.059715871789770, kTriB = 0.470142064105115;
+constexpr double kTriC = 0.797426985353087, kTriD = 0.101286507323456;
+constexpr double kTriW1 = 0.132394152788506, kTriW2 = 0.125939180544827;
+constexpr double kTriPoints[7][3] = {{1.0 / 3, 1.0 / 3, 0.225},
+                                     {kTriB, kTriB, kTriW1}, {kTriA, kTriB, kTriW1}, {kTriB, kTriA, kTriW1},
+                                     {kTriD, kTriD, kTriW2}, {kTriC, kTriD, kTriW2}, {kTriD, kTriC, kTriW2}};
 
 struct UnionFind {
     std::vector<uint32_t> parent;
@@ -339,7 +349,6 @@ ElementField::ElementField(const Scene& scene, const Solution& solution,
         const size_t nodeBase = m_nodeValues.size() / nc;
         m_nodeValues.resize((nodeBase + nodes.size()) * nc, 0.0);
         auto nodeValue = [&](uint32_t node) { return &m_nodeValues[(nodeBase + node) * nc]; };
-        std::vector<char> resolved(nodes.size(), 0);
         std::vector<uint32_t> ring, frontier, next;
         std::vector<char> inRing(elems.size(), 0);
         auto fitNode = [&](uint32_t node) {
@@ -430,68 +439,90 @@ ElementField::ElementField(const Scene& scene, const Solution& solution,
         for (uint32_t node = 0; node < nodes.size(); ++node) {
             if (constraint[node].a != UINT32_MAX) continue;
             fitNode(node);
-            resolved[node] = 1;
         }
-        // Constrained nodes, in passes (each pass resolves those whose edge ends are known).
-        for (bool progress = true; progress;) {
-            progress = false;
-            for (uint32_t node = 0; node < nodes.size(); ++node) {
-                if (resolved[node]) continue;
+        // Constrained nodes: Gauss-Seidel on node = lerp(edge ends), coarsest edges first,
+        // so nested T-junctions resolve in one sweep. Non-nested subdivisions of a shared
+        // line (1/2 against 1/3) make cyclic constraints; the sweeps then converge to the
+        // values linear along the whole chain, the only continuous choice.
+        std::vector<uint32_t> constrained;
+        for (uint32_t node = 0; node < nodes.size(); ++node)
+            if (constraint[node].a != UINT32_MAX) {
+                fitNode(node);  // initial guess
+                constrained.push_back(node);
+            }
+        std::stable_sort(constrained.begin(), constrained.end(), [&](uint32_t x, uint32_t y) {
+            return constraint[x].edgeLength > constraint[y].edgeLength;
+        });
+        double scale = 0;
+        for (double v : values) scale = std::max(scale, std::abs(v));
+        for (int sweep = 0; sweep < 10000 && !constrained.empty(); ++sweep) {
+            double change = 0;
+            for (uint32_t node : constrained) {
                 const Constraint& c = constraint[node];
-                if (!resolved[c.a] || !resolved[c.b]) continue;
                 const double* va = nodeValue(c.a);
                 const double* vb = nodeValue(c.b);
                 double* out = nodeValue(node);
-                for (size_t ch = 0; ch < nc; ++ch) out[ch] = (1 - c.t) * va[ch] + c.t * vb[ch];
-                resolved[node] = 1;
-                progress = true;
+                for (size_t ch = 0; ch < nc; ++ch) {
+                    const double v = (1 - c.t) * va[ch] + c.t * vb[ch];
+                    change = std::max(change, std::abs(v - out[ch]));
+                    out[ch] = v;
+                }
             }
+            if (change <= 1e-15 * scale) break;
         }
-        for (uint32_t node = 0; node < nodes.size(); ++node)
-            if (!resolved[node]) fitNode(node);  // a cycle of constraints: fall back
 
         for (size_t li = 0; li < elems.size(); ++li)
             for (int k = 0; k < m_counts[elems[li]]; ++k)
                 m_cornerNode[elems[li]][k] = uint32_t(nodeBase + cornerNodeLocal[li][k]);
     }
 
-    // 5. Bubble scales that make each leaf's area mean exact.
-    if (options.preserveElementMeans) {
-        for (uint32_t i = 0; i < n; ++i) {
-            const int count = m_counts[i];
-            std::vector<double> interpMean(nc, 0.0);
-            double bubbleMean = 0;
-            if (count == 3) {
-                for (size_t ch = 0; ch < nc; ++ch) {
-                    for (int k = 0; k < 3; ++k)
-                        interpMean[ch] += m_nodeValues[m_cornerNode[i][k] * nc + ch] / 3.0;
-                }
-                bubbleMean = 27.0 / 60.0;
-            } else {
-                const auto& c = m_corners[i];
-                double jsum = 0;
-                for (int qa = 0; qa < 3; ++qa)
-                    for (int qb = 0; qb < 3; ++qb) {
-                        const Vec2 p{kGaussX[qa], kGaussX[qb]};
-                        const Vec3 da = (c[1] - c[0]) * (1 - p.v) + (c[2] - c[3]) * p.v;
-                        const Vec3 db = (c[3] - c[0]) * (1 - p.u) + (c[2] - c[1]) * p.u;
-                        const double j = length(cross(da, db)) * kGaussW[qa] * kGaussW[qb];
-                        jsum += j;
-                        double w[4];
-                        cornerWeights(4, p, w);
-                        for (size_t ch = 0; ch < nc; ++ch)
-                            for (int k = 0; k < 4; ++k)
-                                interpMean[ch] += j * w[k] * m_nodeValues[m_cornerNode[i][k] * nc + ch];
-                        bubbleMean += j * bubble(4, p);
-                    }
-                if (!(jsum > 0)) continue;
-                for (double& v : interpMean) v /= jsum;
-                bubbleMean /= jsum;
-            }
+    // 5. Mean corrections: per-leaf bubbles (optional), then per-root-face bubbles.
+    m_faceBase.assign(scene.objects.size() + 1, 0);
+    for (size_t o = 0; o < scene.objects.size(); ++o)
+        m_faceBase[o + 1] = m_faceBase[o] + uint32_t(scene.objects[o].faces.size());
+    m_faceCount.resize(m_faceBase.back());
+    for (size_t o = 0; o < scene.objects.size(); ++o)
+        for (size_t f = 0; f < scene.objects[o].faces.size(); ++f)
+            m_faceCount[m_faceBase[o] + f] = scene.objects[o].faces[f].count;
+    m_elementFace.resize(n);
+    for (uint32_t i = 0; i < n; ++i)
+        m_elementFace[i] = m_faceBase[solution.elements[i].object] + solution.elements[i].face;
+    m_faceBubbleScale.assign(m_faceCount.size() * nc, 0.0);
+    std::vector<double> faceIntegral(m_faceCount.size() * nc, 0.0), faceTarget(m_faceCount.size() * nc, 0.0);
+    std::vector<double> faceBubbleIntegral(m_faceCount.size(), 0.0);
+    std::vector<std::pair<Vec2, double>> quad;  // leaf-local points and area weights
+    std::vector<double> interp(nc), value(nc);
+    for (uint32_t i = 0; i < n; ++i) {
+        leafQuadrature(i, quad);
+        double area = 0, bubbleIntegral = 0;
+        std::fill(interp.begin(), interp.end(), 0.0);
+        for (const auto& [p, w] : quad) {
+            area += w;
+            bubbleIntegral += w * bubble(m_counts[i], p);
+            double cw[4];
+            cornerWeights(m_counts[i], p, cw);
             for (size_t ch = 0; ch < nc; ++ch)
-                m_bubbleScale[i * nc + ch] = (values[i * nc + ch] - interpMean[ch]) / bubbleMean;
+                for (int k = 0; k < m_counts[i]; ++k) interp[ch] += w * cw[k] * m_nodeValues[m_cornerNode[i][k] * nc + ch];
         }
+        if (!(area > 0)) continue;
+        if (options.preserveElementMeans)
+            for (size_t ch = 0; ch < nc; ++ch)
+                m_bubbleScale[i * nc + ch] = (values[i * nc + ch] * area - interp[ch]) / bubbleIntegral;
+        const uint32_t face = m_elementFace[i];
+        for (size_t ch = 0; ch < nc; ++ch) {
+            faceIntegral[face * nc + ch] += interp[ch] + m_bubbleScale[i * nc + ch] * bubbleIntegral;
+            faceTarget[face * nc + ch] += values[i * nc + ch] * area;
+        }
+        for (const auto& [p, w] : quad)
+            faceBubbleIntegral[face] += w * bubble(m_faceCount[face], mapCorners(m_counts[i], m_params[i], p));
     }
+    if (options.preserveFaceMeans)
+        for (size_t face = 0; face < m_faceCount.size(); ++face) {
+            if (!(faceBubbleIntegral[face] > 0)) continue;
+            for (size_t ch = 0; ch < nc; ++ch)
+                m_faceBubbleScale[face * nc + ch] =
+                    (faceTarget[face * nc + ch] - faceIntegral[face * nc + ch]) / faceBubbleIntegral[face];
+        }
 
     // 6. Point-location grids per root face, in root parameter space [0,1]².
     for (auto& grids : m_faceGrids)
@@ -523,14 +554,33 @@ ElementField::ElementField(const Scene& scene, const Solution& solution,
         }
 }
 
+void ElementField::leafQuadrature(uint32_t i, std::vector<std::pair<Vec2, double>>& out) const {
+    out.clear();
+    const auto& c = m_corners[i];
+    if (m_counts[i] == 3) {
+        const double area = 0.5 * length(cross(c[1] - c[0], c[2] - c[0]));
+        for (const auto& q : kTriPoints) out.push_back({Vec2{q[0], q[1]}, q[2] * area});
+        return;
+    }
+    for (int qa = 0; qa < 3; ++qa)
+        for (int qb = 0; qb < 3; ++qb) {
+            const Vec2 p{kGaussX[qa], kGaussX[qb]};
+            const Vec3 da = (c[1] - c[0]) * (1 - p.v) + (c[2] - c[3]) * p.v;
+            const Vec3 db = (c[3] - c[0]) * (1 - p.u) + (c[2] - c[1]) * p.u;
+            out.push_back({p, length(cross(da, db)) * kGaussW[qa] * kGaussW[qb]});
+        }
+}
+
 void ElementField::evaluate(uint32_t element, const Vec2& local, double* out) const {
     const int count = m_counts[element];
     const size_t nc = size_t(m_components);
     double w[4];
     cornerWeights(count, local, w);
     const double bub = bubble(count, local);
+    const uint32_t face = m_elementFace[element];
+    const double faceBub = bubble(m_faceCount[face], mapCorners(count, m_params[element], local));
     for (size_t ch = 0; ch < nc; ++ch) {
-        double v = m_bubbleScale[element * nc + ch] * bub;
+        double v = m_bubbleScale[element * nc + ch] * bub + m_faceBubbleScale[face * nc + ch] * faceBub;
         for (int k = 0; k < count; ++k) v += w[k] * m_nodeValues[m_cornerNode[element][k] * nc + ch];
         out[ch] = m_nonNegative ? std::max(v, 0.0) : v;
     }

@@ -421,9 +421,14 @@ Solution Solver::solution() const {
         }
         out.faceElementBegin[o][counts[o].size()] = acc;
     }
-    for (size_t o = 0; o < d.scene.objects.size(); ++o)
-        for (size_t p = 0; p < out.polygonRadiosity[o].size(); ++p)
+    // A two-sided polygon reports the mean radiosity of its two sides and its area once.
+    for (size_t o = 0; o < d.scene.objects.size(); ++o) {
+        const double sides = d.scene.materials[d.scene.objects[o].material].twoSided ? 2.0 : 1.0;
+        for (size_t p = 0; p < out.polygonRadiosity[o].size(); ++p) {
             if (out.polygonArea[o][p] > 0) out.polygonRadiosity[o][p] = out.polygonRadiosity[o][p] / out.polygonArea[o][p];
+            out.polygonArea[o][p] /= sides;
+        }
+    }
     return out;
 }
 

@@ -59,6 +59,8 @@ struct Link {
     float spread = 0;            ///< relative spread of the kernel over sample pairs
     LinkKind kind = LinkKind::Intensity;
     bool evaluated = false;
+    bool partial = false;  ///< some but not all visibility samples were blocked
+    bool boosted = false;  ///< refined from a partially visible link: more rays
 };
 
 struct Impl {

@@ -232,8 +232,13 @@ void Impl::evaluateLink(Link& link) const {
     double kernel[64];
     double sum = 0, kmin = 1e300, kmax = 0;
     int blockedCount = 0;
-    for (int base = 0; base < n; base += 64) {
-        const int batch = std::min(64, n - base);
+    // Links refined from a partially visible parent get four times the rays: partial
+    // visibility is where the estimate is noisy. The decision uses the parent's samples,
+    // not the link's own, so the estimate stays unbiased.
+    const int total = (link.boosted ? 4 : 1) * n;
+    {
+    for (int base = 0; base < total; base += 64) {
+        const int batch = std::min(64, total - base);
         for (int j = 0; j < batch; ++j) {
             const int k = base + j;
             // Receiver and source points jittered within strata: an unbiased stratified
@@ -298,11 +303,13 @@ void Impl::evaluateLink(Link& link) const {
             }
         }
     }
-    const double mean = sum / n;
+    }
+    const double mean = sum / total;
     link.transfer = float(mean);
     double spread = kmax > 0 ? (kmax - kmin) / (kmax + kmin) : 0;
-    if (blockedCount > 0 && blockedCount < n) spread += 0.5;  // partial visibility
+    if (blockedCount > 0 && blockedCount < total) spread += 0.5;  // partial visibility
     link.spread = float(std::min(1.0, spread));
+    link.partial = blockedCount > 0 && blockedCount < total;
     link.evaluated = true;
 }
 

@@ -20,19 +20,26 @@
 //     Since the mean of a linear function over a planar polygon is its value at the
 //     centroid, a linear field is reproduced exactly, boundaries and corners included.
 //  4. Inside a leaf: bilinear (quads, in the leaf's own corner parameters) or barycentric
-//     (triangles) interpolation of its corner nodes, plus c·bubble with a bubble that is
-//     zero on the leaf's boundary (16a(1-a)b(1-b) for quads, 27·b0·b1·b2 for triangles)
-//     and c chosen so that the leaf's area mean equals its solved value exactly
-//     (`preserveElementMeans`; c = 0 for linear fields). Results are clamped at 0.
+//     (triangles) interpolation of its corner nodes.
+//  5. Means: plus C·bubble over each ROOT face, with a bubble that is zero on the face's
+//     boundary (16s(1-s)t(1-t) in root parameters for quads, 27·b0·b1·b2 for triangles)
+//     and C chosen so that the face's area mean equals the area-weighted mean of its
+//     leaves exactly (`preserveFaceMeans`: faces.csv and lightmap/render means agree;
+//     C = 0 for linear fields). Optionally (`preserveElementMeans`) a bubble per leaf makes
+//     each leaf's mean exact too; that shows the leaves as "pillows" where neighbours
+//     differ strongly, so it is off by default. Results are clamped at 0.
 // Continuity: on an edge shared by two leaves, both interpolate linearly between the same
-// two node values (the bubble vanishes there); on a T-junction, the finer leaves'
-// sub-edges interpolate between values that lie on the coarser leaf's linear edge
-// function, so they coincide with it. Hence the field is C0 across leaves, faces and
-// T-junctions of one object wherever normals are within the crease angle.
+// two node values (the bubbles vanish on leaf and face boundaries; inside a face, the face
+// bubble is one smooth function); on a T-junction, the finer leaves' sub-edges interpolate
+// between values that lie on the coarser leaf's linear edge function (cyclic constraints of
+// non-nested subdivisions are solved to the linear function along the chain), so they
+// coincide with it. Hence the field is C0 across leaves, faces and T-junctions of one
+// object wherever normals are within the crease angle.
 #pragma once
 
 #include <array>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "dirclust/scene.h"
@@ -43,8 +50,10 @@ namespace dirclust {
 struct ReconstructOptions {
     /// Leaves whose normals differ by more than this share no values (degrees, in [0,180]).
     double creaseAngleDeg = 30;
-    /// Add the zero-boundary bubble that makes each leaf's area mean exact.
-    bool preserveElementMeans = true;
+    /// Add the zero-boundary bubble per root face that makes each face's mean exact.
+    bool preserveFaceMeans = true;
+    /// Add a zero-boundary bubble per leaf that makes each leaf's mean exact (pillows).
+    bool preserveElementMeans = false;
 };
 
 /// Where a point of a root face lies: its leaf and the leaf-local coordinates (quads:
@@ -97,6 +106,11 @@ private:
     std::vector<std::array<uint32_t, 4>> m_cornerNode;
     std::vector<double> m_nodeValues;    ///< components per node
     std::vector<double> m_bubbleScale;   ///< components per element
+    std::vector<uint32_t> m_faceBase;    ///< flat index of each object's first root face
+    std::vector<uint8_t> m_faceCount;    ///< corners of each root face (flat index)
+    std::vector<uint32_t> m_elementFace; ///< flat root-face index of each element
+    std::vector<double> m_faceBubbleScale;  ///< components per root face
+    void leafQuadrature(uint32_t element, std::vector<std::pair<Vec2, double>>& out) const;
     std::vector<std::vector<FaceGrid>> m_faceGrids;
 };
 

@@ -1,0 +1,160 @@
+// Colour-managed OpenEXR lightmaps (DIR/lightmaps/NAME.exr), one per object, with an sRGB
+// PNG preview (NAME.png) and optional L1 SH directional channels. See docs/lightmaps.md.
+//
+// Texel values: outgoing radiance B/π (W/(m² sr) in scene units) of the smooth
+// reconstruction (reconstruct.h) at the texel's surface point, converted from the working
+// space (scene-linear Rec.709) to `colorSpace` through OpenColorIO.
+//
+// UVs: the object's own (Object::uvs / Face::uv) when present, else generated: faces are
+// grouped into charts of edge-connected coplanar faces (normals within 1e-3 rad, same
+// plane), each chart is projected on its plane, charts are shelf-packed with `padding`
+// empty texels around each, at `texelsPerUnit` or at the largest density that fits
+// `maxSize`. A texel belongs to a face when its centre is inside the face's UV triangle,
+// or (edge texels) when its square overlaps the face: then it is sampled at the nearest
+// point of that face, so a sample never lies on another chart's surface (no leaks).
+// Empty texels are then filled by `dilation` rounds of neighbour averaging, so bilinear
+// filtering at chart borders never reads empty texels.
+//
+// Directional channels (`directionalSh1`): the L1 real SH coefficients of the incident
+// radiance L_i(ω) at the texel, ω the unit world direction from the surface toward where
+// the light comes from, basis of sh.h (orthonormal, no Condon–Shortley phase):
+//   Y00 = 1/(2√π), Y1-1 = √(3/(4π))·y, Y10 = √(3/(4π))·z, Y11 = √(3/(4π))·x,
+//   c_lm = ∫ L_i(ω) Y_lm(ω) dω            (units: W/(m² sr)·sr = W/m²)
+// so a uniform environment of radiance L gives c00 = 2√π·L = 3.5449·L and c1m = 0, and a
+// distant source of perpendicular irradiance E⊥ from direction d gives c00 = E⊥/(2√π) and
+// c1m = √(3/(4π))·E⊥·d_m. Irradiance on a normal n: E(n) ≈ π·c00·Y00 + (2π/3)·Σ c1m·Y1m(n).
+// Channels: layers "sh.Y00", "sh.Y1m1", "sh.Y10", "sh.Y11", each with R, G, B, in the
+// output colour space (the colour transform is linear, so it applies per coefficient).
+#pragma once
+
+#include <array>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "dirclust/reconstruct.h"
+#include "dirclust/scene.h"
+#include "dirclust/solution.h"
+
+namespace dirclust::io {
+
+class OutputStage;
+
+struct LightmapOptions {
+    /// Texel density in texels per scene length unit; 0 = the largest that fits maxSize
+    /// (generated UVs) or maxSize × maxSize (input UVs). >= 0.
+    double texelsPerUnit = 0;
+    int maxSize = 512;   ///< largest atlas width/height, 8..16384
+    int padding = 2;     ///< empty texels around each generated chart, 1..64
+    int dilation = 4;    ///< fill rounds past the charts, >= padding recommended, 0..256
+    std::string colorSpace = "lin_rec709";    ///< output space (name in the OCIO config)
+    std::string workingSpace = "lin_rec709";  ///< the solution's space in the config
+    bool halfFloat = true;                    ///< 16-bit half channels; false = 32-bit float
+    bool directionalSh1 = false;              ///< add the sh.* channels (needs incidentSh1)
+    bool preview = true;                      ///< write NAME.png through the display transform
+    std::string previewDisplay = "sRGB";
+    std::string previewView = "Standard";
+    /// OCIO config file; empty = $OCIO when set, else the shipped exporters/ocio/config.ocio.
+    std::string ocioConfig;
+    ReconstructOptions reconstruct;
+
+    /// Throws dirclust::Error naming the first invalid field and its value.
+    void validate() const;
+};
+
+/// Per-face-corner lightmap UVs of one object, in [0,1]² with v up (u right, v = 0 at the
+/// bottom row of the image), as `primvars:st` / OBJ `vt` expect.
+struct LightmapUvs {
+    int width = 0, height = 0;               ///< atlas size in texels
+    std::vector<std::array<Vec2, 4>> faceUv;  ///< per Object::faces entry, corners 0..count-1
+    bool fromInput = false;                   ///< the object's own UVs were used
+};
+
+/// UVs an object's lightmap uses (input or generated); deterministic for given options.
+/// The USD writer binds `lightmaps/<lightmapFileStem>.exr` with these as primvars:st.
+/// Throws dirclust::Error when the atlas would exceed 16384 texels.
+LightmapUvs lightmapUvs(const Scene& scene, uint32_t object, const LightmapOptions& options);
+
+/// File stems for each object's lightmap (sanitised: [A-Za-z0-9_.-], others become '_';
+/// empty or colliding names get "_<index>"), in Scene::objects order.
+std::vector<std::string> lightmapFileStems(const Scene& scene);
+
+enum class TexelState : uint8_t { Empty = 0, Dilated = 1, Edge = 2, Covered = 3 };
+
+/// A baked lightmap in the working space, before colour conversion.
+struct Lightmap {
+    int width = 0, height = 0;
+    std::vector<float> radiance;   ///< width × height × 3, B/π, rows top to bottom
+    std::vector<float> sh1;        ///< width × height × 12 (Y00 RGB, Y1-1 RGB, Y10 RGB, Y11 RGB)
+    /// Surface area inside each texel's square (exact coverage of the UV triangles times
+    /// their stretch; 0 outside the charts), scene units². Sums to the object's area.
+    std::vector<float> texelArea;
+    std::vector<TexelState> state;
+    LightmapUvs uvs;
+};
+
+/// The smooth field of Solution::incidentSh1 (12 values per leaf, not clamped).
+/// Throws dirclust::Error when the solution has no incidentSh1 for its elements.
+ElementField makeIncidentSh1Field(const Scene& scene, const Solution& solution,
+                                  const ReconstructOptions& options = {});
+
+/// Bakes object `object`; `sh1Field` (from makeIncidentSh1Field) fills Lightmap::sh1 when
+/// not null. Throws dirclust::Error for bad options or UVs. Uses TBB over rows.
+Lightmap bakeLightmap(const Scene& scene, const RadiosityField& field,
+                      const ElementField* sh1Field, uint32_t object,
+                      const LightmapOptions& options);
+
+/// The colour conversion of lightmaps: an OCIO processor from the working space to the
+/// output space, and the display transform for previews.
+class LightmapColor {
+public:
+    /// Loads the config (see LightmapOptions::ocioConfig) and builds the processors.
+    /// Throws dirclust::Error naming the config and the space when a space is missing or
+    /// the output space is not linear (lightmaps hold scene-linear radiance).
+    explicit LightmapColor(const LightmapOptions& options);
+    ~LightmapColor();
+    LightmapColor(const LightmapColor&) = delete;
+    LightmapColor& operator=(const LightmapColor&) = delete;
+    /// In place, interleaved RGB.
+    void toOutput(float* rgb, size_t pixels) const;
+    /// Working-space RGB to 8-bit display values (clamped).
+    void toDisplay8(const float* rgb, size_t pixels, uint8_t* out) const;
+    /// CIE xy of the output space's red, green, blue primaries and white point.
+    const std::array<float, 8>& chromaticities() const { return m_chromaticities; }
+    /// Path (or "$OCIO=..."/"shipped") of the config, for messages and reports.
+    const std::string& configName() const { return m_configName; }
+
+private:
+    struct Impl;
+    Impl* m_impl = nullptr;
+    std::array<float, 8> m_chromaticities{};
+    std::string m_configName;
+};
+
+/// Known chromaticities (rx, ry, gx, gy, bx, by, wx, wy) of a colour space name
+/// (lin_rec709/srgb, acescg, aces2065-1, lin_p3d65, lin_rec2020, lin_xyz_d65); nullopt else.
+std::optional<std::array<float, 8>> knownChromaticities(const std::string& colorSpace);
+
+/// One named channel of an EXR file.
+struct ExrChannel {
+    std::string name;
+    std::vector<float> values;  ///< width × height, rows top to bottom
+};
+
+/// Writes a scanline EXR (ZIP compression) with the given channels, half or float, and the
+/// chromaticities attribute when given. Throws dirclust::Error naming the file.
+void writeExrChannels(const std::filesystem::path& file, int width, int height,
+                      const std::vector<ExrChannel>& channels, bool halfFloat,
+                      const std::optional<std::array<float, 8>>& chromaticities);
+
+/// Writes an 8-bit RGB PNG (stored deflate blocks, no compression library needed).
+void writePngRgb8(const std::filesystem::path& file, int width, int height,
+                  const std::vector<uint8_t>& rgb);
+
+/// Writes lightmaps/NAME.exr (+ NAME.png) for every object with leaves, through `stage`.
+/// Returns the relative paths written.
+std::vector<std::string> writeLightmaps(const OutputStage& stage, const Scene& scene,
+                                        const Solution& solution, const LightmapOptions& options);
+
+}  // namespace dirclust::io

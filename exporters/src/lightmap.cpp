@@ -1,0 +1,548 @@
+// Lightmap UVs (input or generated charts + shelf packing), baking and writing.
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <numeric>
+#include <set>
+#include <tuple>
+
+#include "dirclust/error.h"
+#include "dirclust/io/lightmap.h"
+#include "dirclust/io/output_stage.h"
+
+namespace dirclust::io {
+
+namespace {
+
+constexpr int kMaxAtlas = 16384;
+
+struct Chart {
+    std::vector<uint32_t> faces;
+    Vec3 origin, axisU, axisV;
+    double umin = 0, umax = 0, vmin = 0, vmax = 0;
+    int x = 0, y = 0, w = 0, h = 0;  // placement in texels, padding included
+};
+
+// Charts: edge-connected coplanar faces.
+std::vector<Chart> makeCharts(const Object& obj) {
+    const size_t nf = obj.faces.size();
+    // Weld positions by exact coordinates so that faces with duplicated corners connect.
+    std::map<std::tuple<double, double, double>, uint32_t> weld;
+    std::vector<uint32_t> welded(obj.positions.size());
+    for (size_t i = 0; i < obj.positions.size(); ++i) {
+        const Vec3& p = obj.positions[i];
+        welded[i] = weld.emplace(std::make_tuple(p.x, p.y, p.z), uint32_t(weld.size())).first->second;
+    }
+    Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
+    for (const Vec3& p : obj.positions) { lo = vmin(lo, p); hi = vmax(hi, p); }
+    const double extent = obj.positions.empty() ? 1.0 : std::max(length(hi - lo), 1e-300);
+
+    std::vector<uint32_t> parent(nf);
+    std::iota(parent.begin(), parent.end(), 0u);
+    auto find = [&](uint32_t x) {
+        while (parent[x] != x) x = parent[x] = parent[parent[x]];
+        return x;
+    };
+    std::vector<Vec3> normals(nf);
+    for (size_t f = 0; f < nf; ++f) normals[f] = faceNormal(obj, obj.faces[f]);
+    std::map<std::pair<uint32_t, uint32_t>, std::vector<uint32_t>> edges;
+    for (uint32_t f = 0; f < nf; ++f) {
+        const Face& face = obj.faces[f];
+        for (int k = 0; k < face.count; ++k) {
+            uint32_t a = welded[face.v[k]], b = welded[face.v[(k + 1) % face.count]];
+            if (a > b) std::swap(a, b);
+            edges[{a, b}].push_back(f);
+        }
+    }
+    const double cosTol = std::cos(1e-3);
+    for (const auto& [edge, faces] : edges)
+        for (size_t i = 0; i + 1 < faces.size(); ++i)
+            for (size_t j = i + 1; j < faces.size(); ++j) {
+                const uint32_t a = faces[i], b = faces[j];
+                if (dot(normals[a], normals[b]) < cosTol) continue;
+                const Face& fb = obj.faces[b];
+                bool coplanar = true;
+                for (int k = 0; k < fb.count && coplanar; ++k)
+                    coplanar = std::abs(dot(obj.positions[fb.v[k]] - obj.positions[obj.faces[a].v[0]],
+                                            normals[a])) < 1e-6 * extent;
+                if (coplanar) parent[find(a)] = find(b);
+            }
+    std::map<uint32_t, size_t> chartOf;
+    std::vector<Chart> charts;
+    for (uint32_t f = 0; f < nf; ++f) {
+        if (!(lengthSquared(normals[f]) > 0)) continue;
+        const uint32_t r = find(f);
+        auto it = chartOf.find(r);
+        if (it == chartOf.end()) {
+            it = chartOf.emplace(r, charts.size()).first;
+            charts.emplace_back();
+        }
+        charts[it->second].faces.push_back(f);
+    }
+    for (Chart& c : charts) {
+        const Face& f0 = obj.faces[c.faces.front()];
+        const Vec3 n = normals[c.faces.front()];
+        c.origin = obj.positions[f0.v[0]];
+        // Align u with the first face's first edge, so axis-aligned rectangles stay tight.
+        Vec3 e = obj.positions[f0.v[1]] - obj.positions[f0.v[0]];
+        e = normalize(e - n * dot(e, n));
+        if (!(lengthSquared(e) > 0)) {
+            Vec3 t, b;
+            orthonormalBasis(n, t, b);
+            e = t;
+        }
+        c.axisU = e;
+        c.axisV = cross(n, e);
+        c.umin = c.vmin = 1e300;
+        c.umax = c.vmax = -1e300;
+        for (uint32_t f : c.faces)
+            for (int k = 0; k < obj.faces[f].count; ++k) {
+                const Vec3 d = obj.positions[obj.faces[f].v[k]] - c.origin;
+                c.umin = std::min(c.umin, dot(d, c.axisU));
+                c.umax = std::max(c.umax, dot(d, c.axisU));
+                c.vmin = std::min(c.vmin, dot(d, c.axisV));
+                c.vmax = std::max(c.vmax, dot(d, c.axisV));
+            }
+    }
+    return charts;
+}
+
+// Shelf packing at density s into an atlas `width` wide; returns the height used.
+int pack(std::vector<Chart>& charts, double s, int padding, int width) {
+    for (Chart& c : charts) {
+        c.w = int(std::ceil((c.umax - c.umin) * s)) + 1 + 2 * padding;
+        c.h = int(std::ceil((c.vmax - c.vmin) * s)) + 1 + 2 * padding;
+    }
+    std::vector<size_t> order(charts.size());
+    std::iota(order.begin(), order.end(), size_t(0));
+    std::stable_sort(order.begin(), order.end(),
+                     [&](size_t a, size_t b) { return charts[a].h > charts[b].h; });
+    int x = 0, y = 0, shelf = 0;
+    for (size_t i : order) {
+        Chart& c = charts[i];
+        if (x > 0 && x + c.w > width) {
+            y += shelf;
+            x = 0;
+            shelf = 0;
+        }
+        c.x = x;
+        c.y = y;
+        x += c.w;
+        shelf = std::max(shelf, c.h);
+    }
+    return y + shelf;
+}
+
+// Texel-space corner of a chart point (x right, y down).
+Vec2 chartTexel(const Chart& c, const Vec3& p, double s, int padding) {
+    const Vec3 d = p - c.origin;
+    return {c.x + padding + 0.5 + (dot(d, c.axisU) - c.umin) * s,
+            c.y + padding + 0.5 + (c.vmax - dot(d, c.axisV)) * s};
+}
+
+struct Tri2 {
+    Vec2 p[3];
+};
+
+bool barycentric(const Tri2& t, const Vec2& q, double* l) {
+    const double x0 = t.p[0].u, y0 = t.p[0].v;
+    const double d = (t.p[1].u - x0) * (t.p[2].v - y0) - (t.p[2].u - x0) * (t.p[1].v - y0);
+    if (!(std::abs(d) > 0)) return false;
+    l[1] = ((q.u - x0) * (t.p[2].v - y0) - (t.p[2].u - x0) * (q.v - y0)) / d;
+    l[2] = ((t.p[1].u - x0) * (q.v - y0) - (q.u - x0) * (t.p[1].v - y0)) / d;
+    l[0] = 1 - l[1] - l[2];
+    return true;
+}
+
+// Closest point of a 2D triangle to q, as barycentrics; returns the distance.
+double closestOnTriangle(const Tri2& t, const Vec2& q, double* l) {
+    if (barycentric(t, q, l) && l[0] >= 0 && l[1] >= 0 && l[2] >= 0) return 0;
+    double best = 1e300;
+    for (int k = 0; k < 3; ++k) {
+        const Vec2 a = t.p[k], b = t.p[(k + 1) % 3];
+        const double ex = b.u - a.u, ey = b.v - a.v;
+        const double len2 = ex * ex + ey * ey;
+        double s = len2 > 0 ? ((q.u - a.u) * ex + (q.v - a.v) * ey) / len2 : 0;
+        s = std::clamp(s, 0.0, 1.0);
+        const double dx = a.u + s * ex - q.u, dy = a.v + s * ey - q.v;
+        const double d = std::sqrt(dx * dx + dy * dy);
+        if (d < best) {
+            best = d;
+            l[0] = l[1] = l[2] = 0;
+            l[k] = 1 - s;
+            l[(k + 1) % 3] = s;
+        }
+    }
+    return best;
+}
+
+// Area of the unit texel square [x,x+1]×[y,y+1] inside triangle t (Sutherland–Hodgman).
+double coverage(const Tri2& t, int x, int y) {
+    std::vector<Vec2> poly = {{double(x), double(y)}, {x + 1.0, double(y)}, {x + 1.0, y + 1.0}, {double(x), y + 1.0}};
+    const double orient = (t.p[1].u - t.p[0].u) * (t.p[2].v - t.p[0].v) - (t.p[2].u - t.p[0].u) * (t.p[1].v - t.p[0].v);
+    const double sign = orient > 0 ? 1.0 : -1.0;
+    std::vector<Vec2> next;
+    for (int k = 0; k < 3 && !poly.empty(); ++k) {
+        const Vec2 a = t.p[k], b = t.p[(k + 1) % 3];
+        auto side = [&](const Vec2& q) { return sign * ((b.u - a.u) * (q.v - a.v) - (b.v - a.v) * (q.u - a.u)); };
+        next.clear();
+        for (size_t i = 0; i < poly.size(); ++i) {
+            const Vec2 p = poly[i], q = poly[(i + 1) % poly.size()];
+            const double sp = side(p), sq = side(q);
+            if (sp >= 0) next.push_back(p);
+            if ((sp >= 0) != (sq >= 0)) {
+                const double r = sp / (sp - sq);
+                next.push_back({p.u + r * (q.u - p.u), p.v + r * (q.v - p.v)});
+            }
+        }
+        poly.swap(next);
+    }
+    double area = 0;
+    for (size_t i = 0; i < poly.size(); ++i) {
+        const Vec2 p = poly[i], q = poly[(i + 1) % poly.size()];
+        area += p.u * q.v - q.u * p.v;
+    }
+    return 0.5 * std::abs(area);
+}
+
+std::string lower(std::string s) {
+    for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
+    return s;
+}
+
+}  // namespace
+
+void LightmapOptions::validate() const {
+    auto bad = [](const std::string& field, const std::string& value, const std::string& why) {
+        throw Error("lightmap options: " + field + " = " + value + " " + why);
+    };
+    if (!(texelsPerUnit >= 0) || !std::isfinite(texelsPerUnit))
+        bad("texels_per_unit", std::to_string(texelsPerUnit), "must be a finite number >= 0");
+    if (maxSize < 8 || maxSize > kMaxAtlas)
+        bad("lightmap_size", std::to_string(maxSize), "is outside 8..16384");
+    if (padding < 1 || padding > 64) bad("padding", std::to_string(padding), "is outside 1..64");
+    if (dilation < 0 || dilation > 256)
+        bad("dilation", std::to_string(dilation), "is outside 0..256");
+    if (colorSpace.empty()) bad("color_space", "\"\"", "is empty");
+}
+
+LightmapUvs lightmapUvs(const Scene& scene, uint32_t object, const LightmapOptions& options) {
+    options.validate();
+    const Object& obj = scene.objects.at(object);
+    LightmapUvs out;
+    out.faceUv.resize(obj.faces.size());
+    if (!obj.uvs.empty()) {
+        out.fromInput = true;
+        double area3 = 0, areaUv = 0;
+        for (size_t f = 0; f < obj.faces.size(); ++f) {
+            const Face& face = obj.faces[f];
+            for (int k = 0; k < face.count; ++k) {
+                if (face.uv[k] >= obj.uvs.size())
+                    throw Error(scene.path + ": object " + obj.name + " face " +
+                                std::to_string(f) + " uses UV index " +
+                                std::to_string(face.uv[k]) + " of " +
+                                std::to_string(obj.uvs.size()));
+                out.faceUv[f][k] = obj.uvs[face.uv[k]];
+            }
+            area3 += faceArea(obj, face);
+            const auto& t = out.faceUv[f];
+            for (int k = 1; k + 1 < face.count; ++k)
+                areaUv += 0.5 * std::abs((t[k].u - t[0].u) * (t[k + 1].v - t[0].v) -
+                                         (t[k + 1].u - t[0].u) * (t[k].v - t[0].v));
+        }
+        int size = options.maxSize;
+        if (options.texelsPerUnit > 0 && areaUv > 0) {
+            const double s = std::ceil(options.texelsPerUnit * std::sqrt(area3 / areaUv));
+            if (s > kMaxAtlas)
+                throw Error("lightmap of " + obj.name + ": " + std::to_string(s) +
+                            " texels wide at texels_per_unit " +
+                            std::to_string(options.texelsPerUnit) + " exceeds 16384");
+            size = std::max(8, int(s));
+        }
+        out.width = out.height = size;
+        return out;
+    }
+
+    std::vector<Chart> charts = makeCharts(obj);
+    if (charts.empty()) {
+        out.width = out.height = 8;
+        return out;
+    }
+    double area = 0;
+    double widest = 0;
+    for (const Chart& c : charts) {
+        area += (c.umax - c.umin) * (c.vmax - c.vmin);
+        widest = std::max(widest, std::max(c.umax - c.umin, c.vmax - c.vmin));
+    }
+    double s = options.texelsPerUnit;
+    int width = 0, height = 0;
+    if (s > 0) {
+        double texels = 0;
+        int widestChart = 0;
+        for (const Chart& c : charts) {
+            const double w = std::ceil((c.umax - c.umin) * s) + 1 + 2 * options.padding;
+            const double h = std::ceil((c.vmax - c.vmin) * s) + 1 + 2 * options.padding;
+            texels += w * h;
+            widestChart = int(std::max<double>(widestChart, w));
+        }
+        width = std::max(widestChart, int(std::ceil(std::sqrt(texels * 1.1))));
+        if (width > kMaxAtlas)
+            throw Error("lightmap of " + obj.name + ": atlas " + std::to_string(width) +
+                        " texels wide at texels_per_unit " + std::to_string(s) +
+                        " exceeds 16384; lower --texels-per-unit");
+        height = pack(charts, s, options.padding, width);
+        if (height > kMaxAtlas)
+            throw Error("lightmap of " + obj.name + ": atlas " + std::to_string(height) +
+                        " texels high exceeds 16384; lower --texels-per-unit");
+    } else {
+        // Largest density whose packing fits maxSize × maxSize (bisection; packing height
+        // is monotone enough in s for this to converge to a fitting density).
+        const int m = options.maxSize;
+        double lo = 0, hi = (m - 1 - 2 * options.padding) / std::max(widest, 1e-300);
+        if (!(hi > 0))
+            throw Error("lightmap of " + obj.name + ": lightmap_size " + std::to_string(m) +
+                        " leaves no room inside the padding");
+        for (int it = 0; it < 40; ++it) {
+            const double mid = 0.5 * (lo + hi);
+            bool fits = true;
+            for (const Chart& c : charts)
+                fits = fits && std::ceil((c.umax - c.umin) * mid) + 1 + 2 * options.padding <= m;
+            if (fits) fits = pack(charts, mid, options.padding, m) <= m;
+            (fits ? lo : hi) = mid;
+        }
+        s = lo;
+        if (!(s > 0))
+            throw Error("lightmap of " + obj.name + ": " + std::to_string(charts.size()) +
+                        " charts do not fit lightmap_size " + std::to_string(m) +
+                        " with padding " + std::to_string(options.padding));
+        height = pack(charts, s, options.padding, m);
+        width = 0;
+        for (const Chart& c : charts) width = std::max(width, c.x + c.w);
+    }
+    (void)area;
+    out.width = width;
+    out.height = height;
+    for (const Chart& c : charts)
+        for (uint32_t f : c.faces)
+            for (int k = 0; k < obj.faces[f].count; ++k) {
+                const Vec2 t = chartTexel(c, obj.positions[obj.faces[f].v[k]], s, options.padding);
+                out.faceUv[f][k] = {t.u / width, 1.0 - t.v / height};
+            }
+    return out;
+}
+
+std::vector<std::string> lightmapFileStems(const Scene& scene) {
+    std::vector<std::string> stems;
+    std::set<std::string> used;
+    for (size_t i = 0; i < scene.objects.size(); ++i) {
+        std::string s;
+        for (char c : scene.objects[i].name) {
+            const bool ok = std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' ||
+                            (c == '.' && !s.empty());
+            s.push_back(ok ? c : '_');
+        }
+        if (s.empty()) s = "object";
+        if (used.count(lower(s))) s += "_" + std::to_string(i);
+        while (used.count(lower(s))) s += "_";
+        used.insert(lower(s));
+        stems.push_back(s);
+    }
+    return stems;
+}
+
+ElementField makeIncidentSh1Field(const Scene& scene, const Solution& solution,
+                                  const ReconstructOptions& options) {
+    if (solution.incidentSh1.size() != solution.elements.size())
+        throw Error("lightmaps: --directional sh1 needs the solver's incident SH per element "
+                    "(the solution has " + std::to_string(solution.incidentSh1.size()) +
+                    " entries for " + std::to_string(solution.elements.size()) + " elements)");
+    std::vector<double> values;
+    values.reserve(solution.elements.size() * 12);
+    for (const auto& sh : solution.incidentSh1)
+        for (const Rgb& c : sh) {
+            values.push_back(c.r);
+            values.push_back(c.g);
+            values.push_back(c.b);
+        }
+    return ElementField(scene, solution, values, 12, false, options);
+}
+
+Lightmap bakeLightmap(const Scene& scene, const RadiosityField& field,
+                      const ElementField* sh1Field, uint32_t object,
+                      const LightmapOptions& options) {
+    const Object& obj = scene.objects.at(object);
+    Lightmap lm;
+    lm.uvs = lightmapUvs(scene, object, options);
+    const int W = lm.uvs.width, H = lm.uvs.height;
+    lm.width = W;
+    lm.height = H;
+    const size_t nt = size_t(W) * size_t(H);
+    lm.radiance.assign(nt * 3, 0.0f);
+    lm.texelArea.assign(nt, 0.0f);
+    lm.state.assign(nt, TexelState::Empty);
+    if (sh1Field) lm.sh1.assign(nt * 12, 0.0f);
+
+    // Sample point per texel: face and world point; inside samples win over edge samples.
+    struct Sample {
+        uint32_t face = UINT32_MAX;
+        Vec3 point;
+        double distance = 1e300;
+    };
+    std::vector<Sample> samples(nt);
+    const double edgeReach = 0.5 * std::sqrt(2.0) + 1e-9;
+    for (uint32_t f = 0; f < obj.faces.size(); ++f) {
+        const Face& face = obj.faces[f];
+        for (int k = 1; k + 1 < face.count; ++k) {
+            const int idx[3] = {0, k, k + 1};
+            Tri2 t;
+            Vec3 p[3];
+            for (int j = 0; j < 3; ++j) {
+                const Vec2 uv = lm.uvs.faceUv[f][idx[j]];
+                t.p[j] = {uv.u * W, (1.0 - uv.v) * H};
+                p[j] = obj.positions[face.v[idx[j]]];
+            }
+            const double area2 = std::abs((t.p[1].u - t.p[0].u) * (t.p[2].v - t.p[0].v) -
+                                          (t.p[2].u - t.p[0].u) * (t.p[1].v - t.p[0].v)) * 0.5;
+            if (!(area2 > 0)) continue;
+            const double area3 = 0.5 * length(cross(p[1] - p[0], p[2] - p[0]));
+            const double perTexel = area3 / area2;
+            double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
+            for (const Vec2& q : t.p) {
+                x0 = std::min(x0, q.u); x1 = std::max(x1, q.u);
+                y0 = std::min(y0, q.v); y1 = std::max(y1, q.v);
+            }
+            const int ix0 = std::max(0, int(std::floor(x0 - 1))), ix1 = std::min(W - 1, int(std::ceil(x1 + 1)));
+            const int iy0 = std::max(0, int(std::floor(y0 - 1))), iy1 = std::min(H - 1, int(std::ceil(y1 + 1)));
+            for (int y = iy0; y <= iy1; ++y)
+                for (int x = ix0; x <= ix1; ++x) {
+                    const size_t i = size_t(y) * size_t(W) + size_t(x);
+                    const Vec2 c{x + 0.5, y + 0.5};
+                    double l[3];
+                    const double d = closestOnTriangle(t, c, l);
+                    if (d > edgeReach) continue;
+                    lm.texelArea[i] += float(coverage(t, x, y) * perTexel);
+                    if (d >= samples[i].distance) continue;
+                    samples[i].face = f;
+                    samples[i].point = p[0] * l[0] + p[1] * l[1] + p[2] * l[2];
+                    samples[i].distance = d;
+                    lm.state[i] = d == 0 ? TexelState::Covered : TexelState::Edge;
+                }
+        }
+    }
+
+    tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rows) {
+        for (int y = rows.begin(); y < rows.end(); ++y)
+            for (int x = 0; x < W; ++x) {
+                const size_t i = size_t(y) * size_t(W) + size_t(x);
+                const Sample& s = samples[i];
+                if (s.face == UINT32_MAX) continue;
+                const Vec2 param = rootParamFromWorld(obj, obj.faces[s.face], s.point);
+                ElementLocation loc;
+                if (!field.field().locate(object, s.face, param, loc)) continue;
+                const Rgb b = field.radiosityAtElement(loc.element, loc.local) * kInvPi;
+                lm.radiance[i * 3 + 0] = float(b.r);
+                lm.radiance[i * 3 + 1] = float(b.g);
+                lm.radiance[i * 3 + 2] = float(b.b);
+                if (sh1Field) {
+                    double sh[12];
+                    sh1Field->evaluate(loc.element, loc.local, sh);
+                    for (int c = 0; c < 12; ++c) lm.sh1[i * 12 + size_t(c)] = float(sh[c]);
+                }
+            }
+    });
+
+    // Dilation: each round fills empty texels next to filled ones with their mean.
+    const size_t shn = sh1Field ? 12 : 0;
+    for (int round = 0; round < options.dilation; ++round) {
+        std::vector<size_t> fill;
+        std::vector<float> values;
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x) {
+                const size_t i = size_t(y) * size_t(W) + size_t(x);
+                if (lm.state[i] != TexelState::Empty) continue;
+                float acc[15] = {0};
+                int n = 0;
+                for (int dy = -1; dy <= 1; ++dy)
+                    for (int dx = -1; dx <= 1; ++dx) {
+                        const int xx = x + dx, yy = y + dy;
+                        if ((dx == 0 && dy == 0) || xx < 0 || yy < 0 || xx >= W || yy >= H) continue;
+                        const size_t j = size_t(yy) * size_t(W) + size_t(xx);
+                        if (lm.state[j] == TexelState::Empty) continue;
+                        for (int c = 0; c < 3; ++c) acc[c] += lm.radiance[j * 3 + size_t(c)];
+                        for (size_t c = 0; c < shn; ++c) acc[3 + c] += lm.sh1[j * 12 + c];
+                        ++n;
+                    }
+                if (n == 0) continue;
+                fill.push_back(i);
+                for (size_t c = 0; c < 3 + shn; ++c) values.push_back(acc[c] / float(n));
+            }
+        if (fill.empty()) break;
+        for (size_t k = 0; k < fill.size(); ++k) {
+            const size_t i = fill[k];
+            const float* v = &values[k * (3 + shn)];
+            for (int c = 0; c < 3; ++c) lm.radiance[i * 3 + size_t(c)] = v[c];
+            for (size_t c = 0; c < shn; ++c) lm.sh1[i * 12 + c] = v[3 + c];
+            lm.state[i] = TexelState::Dilated;
+        }
+    }
+    return lm;
+}
+
+std::vector<std::string> writeLightmaps(const OutputStage& stage, const Scene& scene,
+                                        const Solution& solution, const LightmapOptions& options) {
+    options.validate();
+    const LightmapColor color(options);
+    const RadiosityField field(scene, solution, options.reconstruct);
+    std::optional<ElementField> shField;
+    if (options.directionalSh1) shField.emplace(makeIncidentSh1Field(scene, solution, options.reconstruct));
+    std::vector<bool> hasLeaves(scene.objects.size(), false);
+    for (const SolutionElement& e : solution.elements)
+        if (e.object < hasLeaves.size()) hasLeaves[e.object] = true;
+    const std::vector<std::string> stems = lightmapFileStems(scene);
+    std::vector<std::string> written;
+    for (uint32_t o = 0; o < scene.objects.size(); ++o) {
+        if (!hasLeaves[o]) continue;
+        Lightmap lm = bakeLightmap(scene, field, shField ? &*shField : nullptr, o, options);
+        const size_t nt = size_t(lm.width) * size_t(lm.height);
+        std::vector<float> rgb = lm.radiance;
+        color.toOutput(rgb.data(), nt);
+        std::vector<ExrChannel> channels;
+        const char* names[3] = {"R", "G", "B"};
+        for (int c = 0; c < 3; ++c) {
+            ExrChannel ch{names[c], std::vector<float>(nt)};
+            for (size_t i = 0; i < nt; ++i) ch.values[i] = rgb[i * 3 + size_t(c)];
+            channels.push_back(std::move(ch));
+        }
+        if (shField) {
+            const char* layers[4] = {"sh.Y00", "sh.Y1m1", "sh.Y10", "sh.Y11"};
+            for (int k = 0; k < 4; ++k) {
+                std::vector<float> coeff(nt * 3);
+                for (size_t i = 0; i < nt; ++i)
+                    for (int c = 0; c < 3; ++c) coeff[i * 3 + size_t(c)] = lm.sh1[i * 12 + size_t(k * 3 + c)];
+                color.toOutput(coeff.data(), nt);
+                for (int c = 0; c < 3; ++c) {
+                    ExrChannel ch{std::string(layers[k]) + "." + names[c], std::vector<float>(nt)};
+                    for (size_t i = 0; i < nt; ++i) ch.values[i] = coeff[i * 3 + size_t(c)];
+                    channels.push_back(std::move(ch));
+                }
+            }
+        }
+        const std::string rel = "lightmaps/" + stems[o] + ".exr";
+        writeExrChannels(stage.path(rel), lm.width, lm.height, channels, options.halfFloat,
+                         color.chromaticities());
+        written.push_back(rel);
+        if (options.preview) {
+            std::vector<uint8_t> png(nt * 3);
+            color.toDisplay8(lm.radiance.data(), nt, png.data());
+            const std::string prel = "lightmaps/" + stems[o] + ".png";
+            writePngRgb8(stage.path(prel), lm.width, lm.height, png);
+            written.push_back(prel);
+        }
+    }
+    return written;
+}
+
+}  // namespace dirclust::io

@@ -1,0 +1,92 @@
+#include "dirclust/io/ply.h"
+
+#include <OpenMesh/Core/IO/MeshIO.hh>
+#include <OpenMesh/Core/Mesh/PolyMesh_ArrayKernelT.hh>
+
+#include <cmath>
+#include <map>
+#include <tuple>
+
+#include "dirclust/error.h"
+
+namespace dirclust::io {
+
+namespace {
+
+struct PlyTraits : public OpenMesh::DefaultTraits {
+    typedef OpenMesh::Vec4f Color;  // Vec3f lacks casts OpenMesh 9 needs
+    VertexAttributes(OpenMesh::Attributes::Color);
+};
+using PlyMesh = OpenMesh::PolyMesh_ArrayKernelT<PlyTraits>;
+
+float srgbEncode(double v) {
+    v = std::clamp(v, 0.0, 1.0);
+    return float(v <= 0.0031308 ? 12.92 * v : 1.055 * std::pow(v, 1 / 2.4) - 0.055);
+}
+
+}  // namespace
+
+void writePly(const std::filesystem::path& file, const Scene& scene, const Solution& solution,
+              const PlyOptions& options) {
+    const RadiosityField field(scene, solution, options.reconstruct);
+    PlyMesh mesh;
+    using Key = std::tuple<uint32_t, double, double, double, double, double, double>;
+    std::map<Key, PlyMesh::VertexHandle> welded;
+    for (uint32_t i = 0; i < solution.elements.size(); ++i) {
+        const SolutionElement& e = solution.elements[i];
+        std::vector<PlyMesh::VertexHandle> face;
+        for (int k = 0; k < e.count; ++k) {
+            const Vec3& p = e.corners[k];
+            const Rgb l = field.cornerRadiosity(i, k) * kInvPi;
+            const Key key{e.object, p.x, p.y, p.z, l.r, l.g, l.b};
+            auto it = welded.find(key);
+            if (it == welded.end()) {
+                const auto vh = mesh.add_vertex(PlyMesh::Point(float(p.x), float(p.y), float(p.z)));
+                if (options.floatColors)
+                    mesh.set_color(vh, PlyMesh::Color(float(l.r), float(l.g), float(l.b), 1.0f));
+                else
+                    mesh.set_color(vh, PlyMesh::Color(srgbEncode(l.r), srgbEncode(l.g), srgbEncode(l.b), 1.0f));
+                it = welded.emplace(key, vh).first;
+            }
+            face.push_back(it->second);
+        }
+        // OpenMesh rejects faces that would make the mesh non-manifold; such leaves get
+        // their own vertices.
+        if (!mesh.add_face(face).is_valid()) {
+            std::vector<PlyMesh::VertexHandle> own;
+            for (int k = 0; k < e.count; ++k) {
+                const auto vh = mesh.add_vertex(mesh.point(face[size_t(k)]));
+                mesh.set_color(vh, mesh.color(face[size_t(k)]));
+                own.push_back(vh);
+            }
+            mesh.add_face(own);
+        }
+    }
+    OpenMesh::IO::Options opt = OpenMesh::IO::Options::VertexColor;
+    if (options.floatColors) opt += OpenMesh::IO::Options::ColorFloat;
+    if (options.binary) opt += OpenMesh::IO::Options::Binary;
+    const std::filesystem::path tmp = file.string() + ".tmp.ply";
+    bool ok = false;
+    try {
+        if (!options.floatColors) {
+            // 8-bit output: OpenMesh converts float colours in [0,1] to uchar.
+        }
+        ok = OpenMesh::IO::write_mesh(mesh, tmp.string(), opt);
+    } catch (const std::exception& ex) {
+        std::error_code ec;
+        std::filesystem::remove(tmp, ec);
+        throw Error(file.string() + ": writing PLY failed: " + ex.what());
+    }
+    std::error_code ec;
+    if (!ok) {
+        std::filesystem::remove(tmp, ec);
+        throw Error(file.string() + ": writing PLY failed (OpenMesh)");
+    }
+    std::filesystem::rename(tmp, file, ec);
+    if (ec) {
+        std::filesystem::remove(tmp, ec);
+        throw Error(file.string() + ": cannot rename into place: " + ec.message());
+    }
+}
+
+}  // namespace dirclust::io

@@ -1,0 +1,280 @@
+#include "dirclust/io/pov.h"
+
+#include <cmath>
+#include <locale>
+#include <map>
+#include <sstream>
+#include <tuple>
+
+#include "dirclust/error.h"
+#include "dirclust/io/output_stage.h"
+
+namespace dirclust::io {
+
+namespace {
+
+class PovWriter {
+public:
+    PovWriter() {
+        m_out.imbue(std::locale::classic());
+        m_out.precision(9);
+    }
+    std::ostringstream& out() { return m_out; }
+    // POV-Ray space: mirror z (left-handed).
+    void point(const Vec3& p) { m_out << "<" << p.x << "," << p.y << "," << -p.z << ">"; }
+    void rgb(const Rgb& c) { m_out << "rgb <" << c.r << "," << c.g << "," << c.b << ">"; }
+    std::string str() const { return m_out.str(); }
+
+private:
+    std::ostringstream m_out;
+};
+
+std::string povString(const std::string& s) {
+    std::string r;
+    for (char c : s) {
+        if (c == '"' || c == '\\') r.push_back('\\');
+        r.push_back(c == '\n' ? ' ' : c);
+    }
+    return r;
+}
+
+void sceneBounds(const Scene& scene, Vec3& lo, Vec3& hi) {
+    lo = {1e300, 1e300, 1e300};
+    hi = {-1e300, -1e300, -1e300};
+    for (const Object& o : scene.objects)
+        for (const Vec3& p : o.positions) {
+            lo = vmin(lo, p);
+            hi = vmax(hi, p);
+        }
+    for (const Light& l : scene.lights) {
+        lo = vmin(lo, l.position);
+        hi = vmax(hi, l.position);
+    }
+    if (lo.x > hi.x) lo = hi = {0, 0, 0};
+}
+
+void writeCamera(PovWriter& w, const Scene& scene, const PovOptions& options) {
+    const Camera cam = scene.camera ? *scene.camera : defaultCamera(scene);
+    const int width = options.width > 0 ? options.width : cam.width;
+    const int height = options.height > 0 ? options.height : cam.height;
+    const double aspect = double(width) / double(height);
+    const double hfov = 2.0 * std::atan(std::tan(cam.vfovDeg * kPi / 360.0) * aspect) * 180.0 / kPi;
+    auto& o = w.out();
+    o << "// camera: vfov " << cam.vfovDeg << " deg at aspect " << width << ":" << height
+      << " (POV-Ray's angle is horizontal)\n";
+    o << "camera {\n  perspective\n  location ";
+    w.point(cam.eye);
+    o << "\n  right x*" << aspect << "\n  up y\n  sky ";
+    w.point(cam.up);
+    o << "\n  angle " << hfov << "\n  look_at ";
+    w.point(cam.target);
+    o << "\n}\n\n";
+}
+
+void header(PovWriter& w, const Scene& scene, const char* what) {
+    auto& o = w.out();
+    o << "// " << what << " written by dirclust from " << povString(scene.path) << "\n"
+      << "// Coordinates: (x, y, -z) of the right-handed scene (POV-Ray is left-handed).\n"
+      << "// Colours are linear radiance; render with +FE for a linear EXR, e.g.\n"
+      << "//   povray +Iscene.pov +Oout.exr +FE +W256 +H256 -D +A0.0\n"
+      << "#version 3.7;\n\n";
+}
+
+Rgb meanIntensity(const Light& l) {
+    if (l.type == LightType::ShDistribution && !l.shCoefficients.empty())
+        return l.shCoefficients[0] * (0.5 / std::sqrt(kPi));
+    return l.intensity;
+}
+
+}  // namespace
+
+void PovOptions::validate() const {
+    if (subdivision < 1 || subdivision > 8)
+        throw Error("pov options: subdivision = " + std::to_string(subdivision) + " is outside 1..8");
+    if (width < 0 || height < 0 || (width == 0) != (height == 0))
+        throw Error("pov options: width/height = " + std::to_string(width) + "x" +
+                    std::to_string(height) + " must both be 0 or both positive");
+    if (radiosityCount < 1 || radiosityRecursion < 1 || radiosityRecursion > 20 ||
+        !(radiosityErrorBound > 0) || !(radiosityPretraceEnd > 0))
+        throw Error("pov options: radiosity settings out of range (count >= 1, recursion "
+                    "1..20, error bound > 0, pretrace end > 0)");
+}
+
+Camera defaultCamera(const Scene& scene) {
+    Vec3 lo, hi;
+    sceneBounds(scene, lo, hi);
+    Camera c;
+    c.target = (lo + hi) * 0.5;
+    const double radius = std::max(0.5 * length(hi - lo), 1e-6);
+    c.vfovDeg = 40;
+    c.eye = c.target + Vec3{0, 0, radius / std::tan(20 * kPi / 180) * 1.1 + radius};
+    c.up = {0, 1, 0};
+    return c;
+}
+
+std::string povBakedScene(const Scene& scene, const Solution& solution, const PovOptions& options) {
+    options.validate();
+    const RadiosityField field(scene, solution, options.reconstruct);
+    PovWriter w;
+    auto& o = w.out();
+    header(w, scene, "scene.pov (the dirclust solution baked into vertex colours)");
+    o << "global_settings { assumed_gamma 1.0 ambient_light rgb 0 }\n"
+      << "background { rgb 0 }\n\n";
+    writeCamera(w, scene, options);
+
+    std::vector<std::vector<uint32_t>> objectElements(scene.objects.size());
+    for (uint32_t i = 0; i < solution.elements.size(); ++i)
+        objectElements[solution.elements[i].object].push_back(i);
+    const int S = options.subdivision;
+    for (uint32_t ob = 0; ob < scene.objects.size(); ++ob) {
+        if (objectElements[ob].empty()) continue;
+        const Object& obj = scene.objects[ob];
+        std::vector<Vec3> verts;
+        std::vector<Rgb> colours;
+        std::vector<std::array<uint32_t, 3>> tris;
+        std::map<std::tuple<double, double, double, double, double, double>, uint32_t> weld;
+        auto vertex = [&](uint32_t e, const Vec2& local) {
+            const Vec3 p = field.field().worldFromLocal(e, local);
+            const Rgb l = field.radiosityAtElement(e, local) * kInvPi;
+            const auto key = std::make_tuple(p.x, p.y, p.z, l.r, l.g, l.b);
+            auto it = weld.find(key);
+            if (it != weld.end()) return it->second;
+            const uint32_t id = uint32_t(verts.size());
+            verts.push_back(p);
+            colours.push_back(l);
+            weld.emplace(key, id);
+            return id;
+        };
+        for (uint32_t e : objectElements[ob]) {
+            const SolutionElement& el = solution.elements[e];
+            if (el.count == 4) {
+                std::vector<uint32_t> grid(size_t((S + 1) * (S + 1)));
+                for (int j = 0; j <= S; ++j)
+                    for (int i = 0; i <= S; ++i)
+                        grid[size_t(j * (S + 1) + i)] = vertex(e, {double(i) / S, double(j) / S});
+                for (int j = 0; j < S; ++j)
+                    for (int i = 0; i < S; ++i) {
+                        const uint32_t a = grid[size_t(j * (S + 1) + i)], b = grid[size_t(j * (S + 1) + i + 1)];
+                        const uint32_t c = grid[size_t((j + 1) * (S + 1) + i + 1)], d = grid[size_t((j + 1) * (S + 1) + i)];
+                        tris.push_back({a, b, c});
+                        tris.push_back({a, c, d});
+                    }
+            } else {
+                // Barycentric grid: point (i, j) at local (i/S, j/S), i + j <= S.
+                auto id = [&](int i, int j) { return vertex(e, {double(i) / S, double(j) / S}); };
+                for (int j = 0; j < S; ++j)
+                    for (int i = 0; i + j < S; ++i) {
+                        tris.push_back({id(i, j), id(i + 1, j), id(i, j + 1)});
+                        if (i + j + 1 < S) tris.push_back({id(i + 1, j), id(i + 1, j + 1), id(i, j + 1)});
+                    }
+            }
+        }
+        const bool twoSided = scene.materials[obj.material].twoSided;
+        o << "// object " << povString(obj.name) << "\nmesh2 {\n  vertex_vectors { " << verts.size();
+        for (const Vec3& p : verts) {
+            o << ",\n    ";
+            w.point(p);
+        }
+        o << "\n  }\n  texture_list { " << colours.size();
+        for (const Rgb& c : colours) {
+            o << ",\n    texture { pigment { ";
+            w.rgb(c);
+            o << " } finish { emission 1 diffuse 0 ambient 0 specular 0 } }";
+        }
+        o << "\n  }\n  face_indices { " << tris.size();
+        for (const auto& t : tris)  // corner order kept: see the handedness note in pov.h
+            o << ",\n    <" << t[0] << "," << t[1] << "," << t[2] << ">," << t[0] << "," << t[1] << "," << t[2];
+        o << "\n  }\n";
+        if (!twoSided)  // POV-Ray needs an exterior texture before an interior one
+            o << "  texture { pigment { rgb 0 } finish { emission 0 diffuse 0 ambient 0 } }\n  interior_texture { pigment { rgb 0 } finish { emission 0 diffuse 0 ambient 0 specular 0 } }\n";
+        o << "}\n\n";
+    }
+    return w.str();
+}
+
+std::string povPhysicalScene(const Scene& scene, const PovOptions& options) {
+    options.validate();
+    PovWriter w;
+    auto& o = w.out();
+    header(w, scene, "scene_physical.pov (for POV-Ray's own radiosity)");
+    o << "// Reference settings: radiosity count " << options.radiosityCount
+      << ", recursion_limit " << options.radiosityRecursion << ", error_bound "
+      << options.radiosityErrorBound << ", pretrace_end " << options.radiosityPretraceEnd
+      << ";\n// brightness 1, gray_threshold 0 and no ambient keep it radiometric.\n"
+      << "global_settings {\n  assumed_gamma 1.0\n  ambient_light rgb 0\n  max_trace_level 10\n"
+      << "  radiosity {\n    pretrace_start 0.08\n    pretrace_end " << options.radiosityPretraceEnd
+      << "\n    count " << options.radiosityCount << "\n    nearest_count 10\n    error_bound "
+      << options.radiosityErrorBound << "\n    recursion_limit " << options.radiosityRecursion
+      << "\n    low_error_factor 0.5\n    gray_threshold 0\n    minimum_reuse 0.005\n"
+      << "    brightness 1\n    adc_bailout 0.001\n    always_sample off\n  }\n}\n"
+      << "background { rgb 0 }\n\n";
+    writeCamera(w, scene, options);
+
+    Vec3 lo, hi;
+    sceneBounds(scene, lo, hi);
+    const double fade = 1e-4 * std::max(length(hi - lo), 1e-12);
+    for (const Light& l : scene.lights) {
+        const Rgb colour = meanIntensity(l) / (2 * kPi * fade * fade);
+        o << "// light " << povString(l.name) << "\nlight_source {\n  ";
+        w.point(l.position);
+        o << "\n  color ";
+        w.rgb(l.type == LightType::ShDistribution ? colour : l.intensity / (2 * kPi * fade * fade));
+        o << "\n  fade_distance " << fade << "\n  fade_power 2\n";
+        if (l.type == LightType::Spot) {
+            o << "  spotlight\n  radius " << std::max(0.0, l.coneDeg - l.falloffDeg)
+              << "\n  falloff " << l.coneDeg << "\n  tightness 0\n  point_at ";
+            w.point(l.position + l.direction);
+            o << "\n";
+        }
+        o << "}\n\n";
+    }
+    for (const Object& obj : scene.objects) {
+        // Subdivision surfaces: the finest refinement level is the surface.
+        const std::vector<Face>& faces = obj.levels.empty() ? obj.faces : obj.levels.back().faces;
+        if (faces.empty()) continue;
+        const Material& m = scene.materials[obj.material];
+        o << "// object " << povString(obj.name) << ", material " << povString(m.name)
+          << "\nmesh2 {\n  vertex_vectors { " << obj.positions.size();
+        for (const Vec3& p : obj.positions) {
+            o << ",\n    ";
+            w.point(p);
+        }
+        size_t ntri = 0;
+        for (const Face& f : faces) ntri += f.count == 4 ? 2 : 1;
+        o << "\n  }\n  face_indices { " << ntri;
+        for (const Face& f : faces) {
+            o << ",\n    <" << f.v[0] << "," << f.v[1] << "," << f.v[2] << ">";
+            if (f.count == 4) o << ",\n    <" << f.v[0] << "," << f.v[2] << "," << f.v[3] << ">";
+        }
+        o << "\n  }\n  texture {\n    pigment { ";
+        Rgb pigment = m.diffuse;
+        Rgb emission;
+        if (m.isEmitter()) {
+            for (int c = 0; c < 3; ++c) {
+                pigment[c] = std::max(m.diffuse[c], 1e-3);
+                emission[c] = m.emission[c] / pigment[c];
+            }
+        }
+        w.rgb(pigment);
+        o << " }\n    finish { diffuse 1 ambient 0 emission ";
+        w.rgb(emission);
+        if (m.isGlossy())
+            o << " phong " << m.specular.maxComponent() * (m.exponent + 2) / 2 << " phong_size "
+              << m.exponent << " specular 0";
+        else
+            o << " specular 0 phong 0";
+        o << " }\n  }\n";
+        if (!m.twoSided)
+            o << "  interior_texture { pigment { rgb 0 } finish { emission 0 diffuse 0 ambient 0 specular 0 } }\n";
+        o << "}\n\n";
+    }
+    return w.str();
+}
+
+void writePovScenes(const OutputStage& stage, const Scene& scene, const Solution& solution,
+                    const PovOptions& options) {
+    stage.writeText("scene.pov", povBakedScene(scene, solution, options));
+    stage.writeText("scene_physical.pov", povPhysicalScene(scene, options));
+}
+
+}  // namespace dirclust::io

@@ -1,0 +1,148 @@
+#include "dirclust/io/pov.h"
+
+#include <OpenEXR/ImfChannelList.h>
+#include <OpenEXR/ImfFrameBuffer.h>
+#include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfInputFile.h>
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include "dirclust/error.h"
+#include "dirclust/render.h"
+#include "solution_fixtures.h"
+
+namespace fs = std::filesystem;
+
+namespace dirclust {
+namespace {
+
+bool havePovray() { return std::system("povray --version >/dev/null 2>&1") == 0; }
+
+// Renders `pov` (text) with POV-Ray into a linear EXR; returns false with `log` on failure.
+bool renderPov(const std::string& pov, const std::string& tag, int w, int h, const std::string& extra,
+               std::vector<float>& rgb, std::string& log) {
+    const fs::path dir = fs::temp_directory_path() / ("dirclust_pov_test_" + tag);
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    std::ofstream(dir / "scene.pov") << pov;
+    const std::string cmd = "cd '" + dir.string() + "' && timeout 120 povray +Iscene.pov +Oout.exr +FE +W" +
+                            std::to_string(w) + " +H" + std::to_string(h) + " -D -V -GA " + extra +
+                            " > povray.log 2>&1";
+    const int status = std::system(cmd.c_str());
+    std::ifstream logIn(dir / "povray.log");
+    log.assign(std::istreambuf_iterator<char>(logIn), {});
+    if (status != 0 || !fs::exists(dir / "out.exr")) {
+        log = "povray failed (status " + std::to_string(status) + "): " + log;
+        return false;
+    }
+    Imf::InputFile in((dir / "out.exr").c_str());
+    const auto dw = in.header().dataWindow();
+    const int W = dw.max.x - dw.min.x + 1, H = dw.max.y - dw.min.y + 1;
+    if (W != w || H != h) {
+        log = "povray wrote " + std::to_string(W) + "x" + std::to_string(H);
+        return false;
+    }
+    rgb.assign(size_t(w) * size_t(h) * 3, 0.0f);
+    Imf::FrameBuffer fb;
+    const char* names[3] = {"R", "G", "B"};
+    for (int c = 0; c < 3; ++c)
+        fb.insert(names[c], Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(rgb.data() + c),
+                                       3 * sizeof(float), 3 * sizeof(float) * size_t(w)));
+    in.setFrameBuffer(fb);
+    in.readPixels(dw.min.y, dw.max.y);
+    fs::remove_all(dir);
+    return true;
+}
+
+// DESIGN 5: scene.pov rendered by POV-Ray against renderSolution, relative RMS over pixels
+// that show no emitter and lie more than two pixels from one. This checks the camera, the
+// handedness conversion (left and right walls differ), winding and colours end to end.
+TEST(Pov, BakedSceneMatchesRenderSolution) {
+    if (!havePovray()) GTEST_SKIP() << "povray is not installed; skipping the POV-Ray cross-check";
+    const test::RoomScene room = test::makeRoom();
+    const int w = 64, h = 64;
+    io::PovOptions options;
+    options.width = w;
+    options.height = h;
+    std::vector<float> pov;
+    std::string log;
+    ASSERT_TRUE(renderPov(io::povBakedScene(room.scene, room.solution, options), "baked", w, h,
+                          "+A0.0 +AM1 +R6", pov, log)) << log;
+    RenderOptions ro;
+    ro.samplesPerAxis = 8;  // both sides supersample enough that edge pixels agree
+    const Image ours = renderSolution(room.scene, room.solution, *room.scene.camera, w, h, ro);
+    double sq = 0, norm = 0;
+    int used = 0;
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            bool nearEmitter = false;
+            for (int dy = -2; dy <= 2; ++dy)
+                for (int dx = -2; dx <= 2; ++dx) {
+                    const int xx = x + dx, yy = y + dy;
+                    if (xx >= 0 && yy >= 0 && xx < w && yy < h && ours.emitterMask[size_t(yy * w + xx)])
+                        nearEmitter = true;
+                }
+            if (nearEmitter) continue;
+            ++used;
+            for (int c = 0; c < 3; ++c) {
+                const size_t i = size_t(y * w + x) * 3 + size_t(c);
+                sq += double(pov[i] - ours.rgb[i]) * (pov[i] - ours.rgb[i]);
+                norm += double(ours.rgb[i]) * ours.rgb[i];
+            }
+        }
+    ASSERT_GT(used, w * h / 2);
+    const double rms = std::sqrt(sq / norm);
+    EXPECT_LT(rms, 0.02) << "relative RMS over " << used << " pixels";
+    RecordProperty("relative_rms", std::to_string(rms));
+    std::printf("scene.pov vs renderSolution: relative RMS %.4f over %d pixels\n", rms, used);
+    // Mirroring would swap the red (left) and green (right) walls.
+    const size_t left = size_t(h / 2 * w + 2) * 3, right = size_t(h / 2 * w + w - 3) * 3;
+    EXPECT_GT(pov[left], pov[left + 1]);
+    EXPECT_GT(pov[right + 1], pov[right]);
+}
+
+TEST(Pov, PhysicalSceneRendersWithoutErrors) {
+    if (!havePovray()) GTEST_SKIP() << "povray is not installed; skipping the POV-Ray render";
+    test::RoomScene room = test::makeRoom();
+    Light bulb;
+    bulb.name = "bulb";
+    bulb.position = {1, 1.5, 1};
+    bulb.intensity = {1, 1, 1};
+    room.scene.lights.push_back(bulb);
+    Light spot = bulb;
+    spot.type = LightType::Spot;
+    spot.direction = {0, -1, 0};
+    room.scene.lights.push_back(spot);
+    io::PovOptions options;
+    options.width = options.height = 24;
+    options.radiosityCount = 40;
+    options.radiosityRecursion = 1;
+    options.radiosityPretraceEnd = 0.04;
+    const std::string text = io::povPhysicalScene(room.scene, options);
+    EXPECT_NE(text.find("radiosity {"), std::string::npos);
+    EXPECT_NE(text.find("assumed_gamma 1.0"), std::string::npos);
+    // The lamp (reflectance 0, Le = 5) emits 5/0.001 times a 0.001 pigment.
+    EXPECT_NE(text.find("emission rgb <5000,5000,5000>"), std::string::npos) << text.substr(0, 2000);
+    std::vector<float> rgb;
+    std::string log;
+    ASSERT_TRUE(renderPov(text, "physical", 24, 24, "", rgb, log)) << log;
+    double sum = 0;
+    for (float v : rgb) {
+        ASSERT_TRUE(std::isfinite(v) && v >= 0);
+        sum += v;
+    }
+    EXPECT_GT(sum, 0);
+}
+
+TEST(Pov, OptionsAreValidated) {
+    io::PovOptions options;
+    options.subdivision = 0;
+    EXPECT_THROW(options.validate(), Error);
+}
+
+}  // namespace
+}  // namespace dirclust
