@@ -115,36 +115,41 @@ def cubes():
     write("cubes", scene)
 
 def slanted():
+    """Paper Plate 1: a cluster of parallel slanted plates over a floor. The light comes
+    along the plates' plane, so the cluster is far more transparent in that direction than
+    on average: directional extinction lets light through where isotropic extinction casts
+    a uniform shadow."""
     objects = []
-    n = 32; s = 4.0 / n
+    n = 32; s = 6.0 / n
+    os.makedirs("examples/slanted-plates", exist_ok=True)
     with open("examples/slanted-plates/floor.obj", "w") as f:
-        f.write("# 32x32 floor grid facing up (+y), written by scripts/make_examples.py\n")
+        f.write("# 32x32 floor grid facing up (+y), x in [-2,4], z in [-3,3], written by scripts/make_examples.py\n")
         for j in range(n+1):
             for i in range(n+1):
-                f.write(f"v {-2+i*s:.6f} 0 {-2+j*s:.6f}\n")
+                f.write(f"v {-2+i*s:.6f} 0 {-3+j*s:.6f}\n")
         for j in range(n):
             for i in range(n):
                 a = j*(n+1)+i+1; b = a+1; c = a+n+2; d = a+n+1
                 f.write(f"f {a} {d} {c} {b}\n")
     objects.append({"name": "floor", "material": "floor", "mesh": "floor.obj"})
-    # 6x6 parallel plates tilted 60 degrees about z, in a 1 m cube centred at y = 1.5
-    k = 0; m = 6; w = 0.14; t = math.radians(60)
+    # 5x5 columns of 4 plates each, tilted -45 degrees about z (plane along (1,-1,0)), in a 1 m cube centred at y = 1.5
+    k = 0; m = 5; w = 0.18; t = math.radians(-45)
     for iz in range(m):
         for ix in range(m):
-            cx = -0.5 + (ix + 0.5) / m; cz = -0.5 + (iz + 0.5) / m
-            for iy in range(3):
-                cy = 1.2 + iy * 0.3
+            for iy in range(4):
+                cx = -0.5 + (ix + 0.5) / m; cz = -0.5 + (iz + 0.5) / m; cy = 1.05 + iy * 0.3
                 dx, dy = w * math.cos(t) / 2, w * math.sin(t) / 2
                 p = [[cx-dx, cy-dy, cz-w/2], [cx+dx, cy+dy, cz-w/2], [cx+dx, cy+dy, cz+w/2], [cx-dx, cy-dy, cz+w/2]]
-                objects.append({"name": f"plate{k}", "material": "plate", "polygon": [fmt(v) for v in p]})
+                objects.append({"name": f"plate{k}", "material": "plate", "quad": [fmt(v) for v in p]})
                 k += 1
     scene = {
         "format": "dirclust-scene/1", "unit": "m",
-        "camera": {"eye": [0,4.5,-4.5], "target": [0,0.5,0], "up": [0,1,0], "vfov_deg": 50, "resolution": [256,256]},
+        "camera": {"eye": [1,5,-5], "target": [1,0.5,0], "up": [0,1,0], "vfov_deg": 55, "resolution": [256,256]},
         "materials": {"floor": {"reflectance": [0.7,0.7,0.7]},
                       "plate": {"reflectance": [0.5,0.5,0.5], "two_sided": True}},
         "objects": objects,
-        "lights": [{"name": "sun", "type": "point", "position": [0,6,0], "intensity": [100,100,100]}],
+        # the light sits on the plates' plane through the cluster centre: light along (1,-1,0)
+        "lights": [{"name": "lamp", "type": "point", "position": [-2.5,4.5,0], "intensity": [100,100,100]}],
         "solver": {"clustering": "directional", "sh_order": 2, "epsilon": 1e-3, "visibility": "extinction"}}
     write("slanted-plates", scene)
 
