@@ -307,19 +307,32 @@ void Solver::solve(const ProgressCallback& progress) {
     s.absorbed = absorbed.sum() * powerScale;
     s.escaped = (outgoing - received).sum() * powerScale;
     s.balanceRel = s.emitted > 0 ? std::abs(s.emitted - s.absorbed - s.escaped) / s.emitted : 0;
-    double linkError = 0;
+    // Error estimate (the solver's own, without a reference). Each link's transfer is a
+    // stratified estimate over its sample pairs: its relative error is taken as the spread
+    // of the kernel over the pairs times N^-3/4 (jittered stratified sampling of a smooth
+    // kernel) plus 1/(2√N) when the visibility was partial. A link's power error ΔΦ lands
+    // on its receiver of area A as ΔB = ρ ΔΦ / A; summing independent errors over links
+    // gives Σ_f A_f ΔB_f² ≈ Σ_l ρ² ΔΦ_l² / A_l, which is compared with Σ_f A_f B_f² (the
+    // DESIGN 5 metric), plus the remaining iteration error. Coarser links (larger ε) have
+    // larger spreads, so the estimate grows with ε.
+    double errorSq = 0;
+    const double samples = double(opt.rays);
     for (const Link& l : d.links) {
         if (l.source == l.receiver) continue;
         const Vec3 w{l.direction[0], l.direction[1], l.direction[2]};
         double power;
         if (l.kind == LinkKind::Exact)
-            power = d.elements[refIndex(l.source)].radiosity.sum() * l.transfer * d.elements[refIndex(l.receiver)].area;
+            power = d.elements[refIndex(l.source)].radiosity.maxComponent() * l.transfer * d.elements[refIndex(l.receiver)].area;
         else
-            power = d.intensity(l.source, w, false).sum() * l.transfer * d.projectedArea(l.receiver, -w);
-        linkError += power * l.spread;
+            power = d.intensity(l.source, w, false).maxComponent() * l.transfer * d.projectedArea(l.receiver, -w);
+        const double n = samples * (l.boosted ? 4 : 1);
+        const double rel = l.spread * std::pow(n, -0.75) + (l.partial ? 0.5 / std::sqrt(n) : 0.0);
+        const double area = d.areaOf(l.receiver);
+        if (area > 0) errorSq += std::pow(d.rhoMax(l.receiver) * rel * power, 2) / area;
     }
-    const double receivedAll = received.sum();
-    s.errorEstimate = (receivedAll > 0 ? linkError / receivedAll : 0) + iterationError;
+    double solutionSq = 0;
+    for (uint32_t li : d.leaves) solutionSq += d.elements[li].area * std::pow(d.elements[li].radiosity.maxComponent(), 2);
+    s.errorEstimate = (solutionSq > 0 ? std::sqrt(errorSq / solutionSq) : 0) + iterationError;
     const size_t n = size_t(shCount(d.clusterOrder));
     s.bytesShClusters = (d.clusterProjectedArea.capacity() + d.clusterIntensity.capacity() + d.clusterStored.capacity() +
                          d.clusterStoredLight.capacity()) * sizeof(double);

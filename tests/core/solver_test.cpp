@@ -219,3 +219,24 @@ TEST(Solver, DeterministicAcrossThreadCounts) {
         else EXPECT_EQ(values, first) << "threads " << threads;  // bit for bit
     }
 }
+
+TEST(Solver, ErrorEstimateGrowsWithEpsilon) {
+    // A coarser threshold leaves coarser links, whose kernels vary more over their sample
+    // pairs: the solver's own error estimate must say so.
+    std::vector<double> estimates;
+    for (double eps : {1e-4, 1e-3, 1e-2, 1e-1}) {
+        Scene scene;
+        const uint32_t lamp = addMaterial(scene, "lamp", Rgb(0), Rgb(5));
+        const uint32_t white = addMaterial(scene, "white", Rgb(0.7, 0.6, 0.5));
+        addBox(scene, "room", white, {0, 0, 0}, {3, 2, 3}, true, 3);
+        addBox(scene, "block", white, {1, 0, 1}, {1.8, 1.2, 1.6}, false);
+        addQuad(scene, "lamp", lamp, {1.2, 1.9, 1.2}, {1.8, 1.9, 1.2}, {1.8, 1.9, 1.8}, {1.2, 1.9, 1.8});
+        SolverOptions opt;
+        opt.epsilon = eps;
+        Solver solver(scene, opt);
+        solver.solve();
+        estimates.push_back(solver.stats().errorEstimate);
+    }
+    for (size_t i = 1; i < estimates.size(); ++i)
+        EXPECT_GT(estimates[i], estimates[i - 1]) << "epsilon index " << i;
+}

@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# The paper's table (Sillion, Drettakis, Soler 1995): polygons, time and peak memory for
+# directional, isotropic and no clustering on `simple` and `cubes`, at the scene's ε.
+# Usage: bench/paper_table.sh [RUNS]  (median of RUNS runs, default 3). Prints Markdown.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+RUNS="${1:-3}"
+BIN=build/bin/dirclust
+OUT=$(mktemp -d)
+echo "| scene | polygons | clustering | links | time (s, median of $RUNS) | peak RSS (MiB) | solver memory (MiB) |"
+echo "|---|---|---|---|---|---|---|"
+for scene in simple cubes; do
+  for mode in directional isotropic none; do
+    times=()
+    for r in $(seq "$RUNS"); do
+      "$BIN" solve "examples/$scene/scene.json" --out "$OUT/run" --clustering "$mode" --no-exports --quiet
+      times+=("$(grep -o '"solver_total": [0-9.e+-]*' "$OUT/run/report.json" | awk '{print $2}')")
+    done
+    med=$(printf '%s\n' "${times[@]}" | sort -g | awk '{a[NR]=$1} END{print a[int((NR+1)/2)]}')
+    polys=$(grep -o '"polygons": [0-9]*' "$OUT/run/report.json" | awk '{print $2}')
+    links=$(grep -o '"links": [0-9]*' "$OUT/run/report.json" | head -1 | awk '{print $2}')
+    rss=$(grep -o '"peak_rss": [0-9]*' "$OUT/run/report.json" | awk '{printf "%.1f", $2/1048576}')
+    mem=$(grep -o '"solver": [0-9]*' "$OUT/run/report.json" | awk '{printf "%.1f", $2/1048576}')
+    echo "| $scene | $polys | $mode | $links | $med | $rss | $mem |"
+  done
+done
+rm -rf "$OUT"
