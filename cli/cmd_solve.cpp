@@ -20,7 +20,7 @@ namespace {
 
 struct SolveArgs {
     std::string scene, out, clustering, visibility, gather, window;
-    int shOrder = 2, rays = 4, threads = 0;
+    int shOrder = 2, rays = 4, threads = 0, glossyCap = 8;
     double epsilon = 1e-3, timeBudget = 0;
     uint64_t seed = 1, maxMemory = 0;
     bool summary = false, noExports = false, floatExr = false;
@@ -28,7 +28,7 @@ struct SolveArgs {
     double texelsPerUnit = 0;
     std::string colorSpace = "lin_rec709", directional = "none";
     CLI::Option *clusteringOpt = nullptr, *shOrderOpt = nullptr, *epsilonOpt = nullptr, *visibilityOpt = nullptr,
-                *raysOpt = nullptr;
+                *raysOpt = nullptr, *glossyCapOpt = nullptr;
 };
 
 ShWindow parseWindow(const std::string& w) {
@@ -69,7 +69,12 @@ void runSolve(const SolveArgs& a, const Globals& globals) {
     } catch (const Error& e) {
         throw Error(std::string("--") + e.what());
     }
-    if (a.shOrderOpt->count()) opt.shOrder = a.shOrder;
+    if (a.shOrderOpt->count()) {
+        opt.shOrder = a.shOrder;
+        // An explicit --sh-order also caps the order glossy elements get from their lobe.
+        opt.glossyOrderCap = std::max(2, std::min(opt.glossyOrderCap, a.shOrder));
+    }
+    if (a.glossyCapOpt->count()) opt.glossyOrderCap = a.glossyCap;
     if (a.epsilonOpt->count()) opt.epsilon = a.epsilon;
     if (a.raysOpt->count()) opt.rays = a.rays;
     if (!a.gather.empty()) opt.gather = parseGatherMode(a.gather);
@@ -108,6 +113,7 @@ void runSolve(const SolveArgs& a, const Globals& globals) {
     r["clustering"] = toString(opt.clustering);
     r["sh_order"] = opt.shOrder;
     r["sh_window"] = a.window;
+    r["glossy_order_cap"] = opt.glossyOrderCap;
     r["epsilon"] = opt.epsilon;
     r["visibility"] = toString(opt.visibility);
     r["rays"] = opt.rays;
@@ -190,6 +196,7 @@ void addSolveCommand(CLI::App& app, Globals& globals) {
     sub->add_option("--out,-o", args->out, "Output directory")->required();
     args->clusteringOpt = sub->add_option("--clustering", args->clustering, "directional | isotropic | none (default directional)");
     args->shOrderOpt = sub->add_option("--sh-order", args->shOrder, "SH order of cluster distributions (0..16, default 2)");
+    args->glossyCapOpt = sub->add_option("--glossy-order-cap", args->glossyCap, "Largest SH order of glossy elements (2..16, default 8)");
     sub->add_option("--sh-window", args->window, "none | hanning | lanczos (default none)")->default_val("none");
     args->epsilonOpt = sub->add_option("--epsilon", args->epsilon, "Refinement threshold relative to emitted power (default 1e-3)");
     sub->add_option("--time-budget", args->timeBudget, "Seconds for refinement and solve (0 = unlimited)");

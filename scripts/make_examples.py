@@ -153,5 +153,76 @@ def slanted():
         "solver": {"clustering": "directional", "sh_order": 2, "epsilon": 1e-3, "visibility": "extinction"}}
     write("slanted-plates", scene)
 
+def glossy_room():
+    """Paper Plate 5: a glossy floor and table top, seen from two cameras: the highlights
+    move with the view."""
+    def table(x0, z0, x1, z1, h, leg=0.06):
+        objs = [{"name": "table_top", "material": "gloss_top", "box": {"min": [x0, h - 0.04, z0], "max": [x1, h, z1]}}]
+        for i, (x, z) in enumerate([(x0, z0), (x1 - leg, z0), (x0, z1 - leg), (x1 - leg, z1 - leg)]):
+            objs.append({"name": f"table_leg{i}", "material": "wood", "box": {"min": [x, 0, z], "max": [x + leg, h - 0.04, z + leg]}})
+        return objs
+    objects = [
+        {"name": "walls", "material": "wall", "box": {"min": [0, 0, 0], "max": [5, 3, 5], "inward": True}},
+        {"name": "floor", "material": "gloss_floor", "quad": [[0, 0.001, 0], [0, 0.001, 5], [5, 0.001, 5], [5, 0.001, 0]]},
+        {"name": "lamp", "material": "lamp", "quad": [[2.2, 2.99, 3.2], [2.8, 2.99, 3.2], [2.8, 2.99, 3.8], [2.2, 2.99, 3.8]]},
+    ] + table(1.6, 1.8, 3.4, 2.9, 0.75)
+    base = {
+        "format": "dirclust-scene/1", "unit": "m",
+        "materials": {
+            "wall": {"reflectance": [0.7, 0.68, 0.64]},
+            "wood": {"reflectance": [0.45, 0.3, 0.18]},
+            "lamp": {"reflectance": [0, 0, 0], "emission": [12, 12, 11]},
+            "gloss_floor": {"model": "phong", "diffuse": [0.15, 0.15, 0.18], "specular": [0.6, 0.6, 0.6], "exponent": 40},
+            "gloss_top": {"model": "phong", "diffuse": [0.35, 0.08, 0.05], "specular": [0.5, 0.5, 0.5], "exponent": 60}},
+        "objects": objects,
+        "solver": {"clustering": "directional", "sh_order": 2, "epsilon": 1e-3}}
+    views = {"scene": {"eye": [2.5, 1.6, 0.2], "target": [2.5, 0.6, 3.0]},
+             "scene_view2": {"eye": [4.7, 2.2, 4.7], "target": [2.2, 0.4, 1.8]}}
+    for name, v in views.items():
+        sc = dict(base)
+        sc["camera"] = {"eye": v["eye"], "target": v["target"], "up": [0, 1, 0], "vfov_deg": 60, "resolution": [256, 256]}
+        os.makedirs("examples/glossy-room", exist_ok=True)
+        with open(f"examples/glossy-room/{name}.json", "w") as f:
+            json.dump(sc, f, indent=1)
+            f.write("\n")
+
+def glossy_cluster():
+    """Paper Plates 3 and 4: a cluster of glossy reflectors over a diffuse floor, lit from
+    above and then from the side: its secondary illumination and shadow change."""
+    import random
+    rnd = random.Random(7)
+    objects = [{"name": "floor", "material": "floor", "quad": [[-3, 0, -3], [-3, 0, 3], [3, 0, 3], [3, 0, -3]]},
+               {"name": "wall", "material": "floor", "quad": [[-3, 0, 3], [-3, 3, 3], [3, 3, 3], [3, 0, 3]]}]
+    k = 0
+    for ix in range(4):
+        for iy in range(3):
+            for iz in range(4):
+                c = [-0.6 + ix * 0.4, 0.8 + iy * 0.35, -0.6 + iz * 0.4]
+                # a small plate with a random orientation
+                a, b2 = rnd.uniform(0, math.pi), rnd.uniform(0, 2 * math.pi)
+                n = [math.sin(a) * math.cos(b2), math.cos(a), math.sin(a) * math.sin(b2)]
+                t = [n[1], -n[0], 0] if abs(n[2]) < 0.9 else [0, n[2], -n[1]]
+                tl = math.sqrt(sum(x * x for x in t)); t = [x / tl for x in t]
+                bt = [n[1]*t[2]-n[2]*t[1], n[2]*t[0]-n[0]*t[2], n[0]*t[1]-n[1]*t[0]]
+                h = 0.12
+                p = [[c[i] + h * (su * t[i] + sv * bt[i]) for i in range(3)] for su, sv in [(-1, -1), (1, -1), (1, 1), (-1, 1)]]
+                objects.append({"name": f"mirror{k}", "material": "gloss", "quad": [fmt(v) for v in p]})
+                k += 1
+    base = {
+        "format": "dirclust-scene/1", "unit": "m",
+        "camera": {"eye": [0, 2.2, -4.5], "target": [0, 0.9, 0.5], "up": [0, 1, 0], "vfov_deg": 55, "resolution": [256, 256]},
+        "materials": {"floor": {"reflectance": [0.7, 0.7, 0.7]},
+                      "gloss": {"model": "phong", "diffuse": [0.05, 0.05, 0.05], "specular": [0.85, 0.8, 0.7], "exponent": 30, "two_sided": True}},
+        "objects": objects,
+        "solver": {"clustering": "directional", "sh_order": 2, "epsilon": 1e-3}}
+    lights = {"scene_top": [{"name": "sun", "type": "spot", "position": [0, 5, 0], "direction": [0, -1, 0], "intensity": [60, 60, 60], "cone_deg": 25, "falloff_deg": 5}],
+              "scene_side": [{"name": "sun", "type": "spot", "position": [-5, 1.4, 0], "direction": [1, 0, 0], "intensity": [60, 60, 60], "cone_deg": 25, "falloff_deg": 5}]}
+    os.makedirs("examples/glossy-cluster", exist_ok=True)
+    for name, l in lights.items():
+        sc = dict(base); sc["lights"] = l
+        with open(f"examples/glossy-cluster/{name}.json", "w") as f:
+            json.dump(sc, f, indent=1)
+            f.write("\n")
+
 if __name__ == "__main__":
-    cornell(); simple(); cubes(); slanted()
+    cornell(); simple(); cubes(); slanted(); glossy_room(); glossy_cluster()

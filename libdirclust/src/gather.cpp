@@ -51,6 +51,10 @@ void Impl::gather(bool unit) {
         std::fill(clusterStoredLight.begin(), clusterStoredLight.end(), 0.0);
     }
     for (Element& e : elements) e.gatheredSurface = e.gatheredLight = Rgb();
+    if (!unit) {
+        std::fill(glossyIncident.begin(), glossyIncident.end(), 0.0);
+        std::fill(glossyIncidentLight.begin(), glossyIncidentLight.end(), 0.0);
+    }
     tbb::parallel_for(tbb::blocked_range<size_t>(0, receivers.size(), 16), [&](const tbb::blocked_range<size_t>& range) {
         double y[shCount(kMaxShOrder)];
         for (size_t row = range.begin(); row != range.end(); ++row) {
@@ -72,6 +76,16 @@ void Impl::gather(bool unit) {
                     const Rgb e = perp * std::max(0.0, -dot(er.normal, w));
                     if (fromLight) er.gatheredLight += e;
                     else er.gatheredSurface += e;
+                    if (!unit && er.glossy >= 0) {
+                        // A glossy receiver keeps the direction: D += E⊥ Y(ω).
+                        const size_t slot = size_t(er.glossy);
+                        const int order = glossyOrder[slot];
+                        const size_t gn = size_t(shCount(order));
+                        shEvaluate(order, w, y);
+                        double* D = &(fromLight ? glossyIncidentLight : glossyIncident)[glossyOffset[slot]];
+                        for (int ch = 0; ch < 3; ++ch)
+                            for (size_t i = 0; i < gn; ++i) D[size_t(ch) * gn + i] += perp[ch] * y[i];
+                    }
                 } else if (!stored) {
                     impulse[li] = {perp.r, perp.g, perp.b};
                 } else {
@@ -101,8 +115,26 @@ void Impl::pushPull(bool unit) {
     }
     tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size(), 64), [&](const tbb::blocked_range<size_t>& range) {
         double y[shCount(kMaxShOrder)];
+        std::vector<double> gs, gl;  // a glossy leaf's total incident D (surface, lights)
         for (size_t k = range.begin(); k != range.end(); ++k) {
             Element& leaf = elements[leaves[k]];
+            const bool glossyLeaf = !unit && leaf.glossy >= 0;
+            size_t gn = 0;
+            int gorder = 0;
+            if (glossyLeaf) {
+                gorder = glossyOrder[size_t(leaf.glossy)];
+                gn = size_t(shCount(gorder));
+                gs.assign(3 * gn, 0.0);
+                gl.assign(3 * gn, 0.0);
+                for (uint32_t e = leaves[k]; e != kNone; e = elements[e].parent) {
+                    const int32_t slot = elements[e].glossy;
+                    if (slot < 0) continue;
+                    for (size_t i = 0; i < 3 * gn; ++i) {
+                        gs[i] += glossyIncident[glossyOffset[size_t(slot)] + i];
+                        gl[i] += glossyIncidentLight[glossyOffset[size_t(slot)] + i];
+                    }
+                }
+            }
             Rgb surface, light;
             uint32_t root = leaves[k];
             for (uint32_t e = leaves[k]; e != kNone; e = elements[e].parent) {
@@ -128,6 +160,14 @@ void Impl::pushPull(bool unit) {
                         }
                         surface[ch] += std::max(0.0, s);
                         light[ch] += std::max(0.0, sl);
+                        if (glossyLeaf) {
+                            // The stored distribution (base order) is the incident D itself.
+                            const size_t m = std::min(gn, n);
+                            for (size_t i = 0; i < m; ++i) {
+                                gs[size_t(ch) * gn + i] += D[i];
+                                gl[size_t(ch) * gn + i] += DL[i];
+                            }
+                        }
                     }
                 } else {
                     for (uint32_t c = leafCluster; c != kNone; c = clusters[c].parent) {
@@ -137,8 +177,15 @@ void Impl::pushPull(bool unit) {
                             if (t <= 0) continue;
                             const auto& p = impulse[li];
                             const Rgb e{p[0] * t, p[1] * t, p[2] * t};
-                            if (refKind(l.source) == NodeKind::Light) light += e;
+                            const bool fromLight = refKind(l.source) == NodeKind::Light;
+                            if (fromLight) light += e;
                             else surface += e;
+                            if (glossyLeaf) {
+                                shEvaluate(gorder, Vec3{l.direction[0], l.direction[1], l.direction[2]}, y);
+                                std::vector<double>& g = fromLight ? gl : gs;
+                                for (int ch = 0; ch < 3; ++ch)
+                                    for (size_t i = 0; i < gn; ++i) g[size_t(ch) * gn + i] += p[size_t(ch)] * y[i];
+                            }
                         }
                     }
                 }
@@ -147,7 +194,15 @@ void Impl::pushPull(bool unit) {
                 leaf.irradiance = surface;
             } else {
                 leaf.irradiance = surface * double(leaf.closure) + light;
-                leaf.radiosity = leaf.emitted + leaf.rho * leaf.irradiance;
+                if (glossyLeaf) {
+                    glossyOutgoing(uint32_t(leaf.glossy), gs.data(), gl.data(), leaf.closure);
+                    // A glossy element's radiosity is its exitance: ∫ I dω / A = √(4π) I_00 / A.
+                    const size_t o = glossyOffset[size_t(leaf.glossy)];
+                    for (int ch = 0; ch < 3; ++ch)
+                        leaf.radiosity[ch] = std::sqrt(4 * kPi) * glossyOut[o + size_t(ch) * gn] / leaf.area;
+                } else {
+                    leaf.radiosity = leaf.emitted + leaf.rho * leaf.irradiance;
+                }
             }
         }
     });
@@ -171,38 +226,102 @@ void Impl::pullElements() {
         }
         e.radiosity = area > 0 ? b / area : e.emitted;
         e.irradiance = area > 0 ? irr / area : Rgb();
+        if (e.glossy >= 0) {
+            // A parent's intensity is the sum of its children's (same material and order).
+            const size_t n3 = 3 * size_t(shCount(glossyOrder[size_t(e.glossy)]));
+            double* out = &glossyOut[glossyOffset[size_t(e.glossy)]];
+            std::fill(out, out + n3, 0.0);
+            for (uint32_t k = 0; k < e.childCount; ++k) {
+                const int32_t cs = elements[e.firstChild + k].glossy;
+                for (size_t i = 0; i < n3; ++i) out[i] += glossyOut[glossyOffset[size_t(cs)] + i];
+            }
+            updateClampScale(uint32_t(e.glossy));
+        }
+    }
+}
+
+void Impl::glossyOutgoing(uint32_t slot, const double* incidentSurface, const double* incidentLight, float closure) {
+    const Element& e = elements[glossyElement[slot]];
+    const GlossyTransfer& transfer = *glossyMaterials[e.material].transfer;
+    const int order = glossyOrder[slot];
+    const size_t n = size_t(shCount(order));
+    double D[shCount(kMaxShOrder)], I[shCount(kMaxShOrder)];
+    double* out = &glossyOut[glossyOffset[slot]];
+    for (int ch = 0; ch < 3; ++ch) {
+        for (size_t i = 0; i < n; ++i) D[i] = incidentSurface[size_t(ch) * n + i] * double(closure) + incidentLight[size_t(ch) * n + i];
+        transfer.apply(ch, *frames[glossyFrame[slot]], e.area, D, I);
+        double* o = out + size_t(ch) * n;
+        for (size_t i = 0; i < n; ++i) o[i] = I[i];
+        shAddTangentSphere(order, e.normal, e.emitted[ch] * e.area * kInvPi, o);
+    }
+    updateClampScale(slot);
+}
+
+void Impl::updateClampScale(uint32_t slot) {
+    const int order = glossyOrder[slot];
+    const size_t n = size_t(shCount(order));
+    const ShQuadrature& q = *glossyQuadrature[size_t(order)];
+    const double* out = &glossyOut[glossyOffset[slot]];
+    double y[shCount(kMaxShOrder)];
+    std::array<double, 3> clamped{0, 0, 0};
+    for (size_t k = 0; k < q.size(); ++k) {
+        shEvaluate(order, q.direction(k), y);
+        for (int ch = 0; ch < 3; ++ch) {
+            double v = 0;
+            for (size_t i = 0; i < n; ++i) v += out[size_t(ch) * n + i] * y[i];
+            clamped[size_t(ch)] += q.weight(k) * std::max(0.0, v);
+        }
+    }
+    for (int ch = 0; ch < 3; ++ch) {
+        const double power = std::sqrt(4 * kPi) * out[size_t(ch) * n];
+        glossyClampScale[slot][size_t(ch)] = clamped[size_t(ch)] > 0 && power > 0 ? std::min(1.0, power / clamped[size_t(ch)]) : 1.0;
     }
 }
 
 void Impl::pullClusters(bool unit) {
     (void)unit;
-    const size_t n = size_t(shCount(clusterOrder));
     std::fill(clusterIntensity.begin(), clusterIntensity.end(), 0.0);
     std::fill(clusterImax.begin(), clusterImax.end(), 0.0);
     double y[shCount(kMaxShOrder)];
     for (size_t ci = clusters.size(); ci-- > 0;) {
         const Cluster& c = clusters[ci];
-        double* I = &clusterIntensity[ci * 3 * n];
+        const size_t n = size_t(shCount(clusterIntensityOrder[ci]));
+        double* I = &clusterIntensity[clusterIntensityOffset[ci]];
         double* M = &clusterImax[ci * 3];
         for (uint32_t k = 0; k < c.childCount; ++k) {
             const NodeRef child = clusterChildren[c.firstChild + k];
             if (refKind(child) == NodeKind::Cluster) {
+                // Orders nest (index l(l+1)+m): a lower-order child fills the first entries.
                 const size_t cc = refIndex(child);
-                for (size_t i = 0; i < 3 * n; ++i) I[i] += clusterIntensity[cc * 3 * n + i];
+                const size_t nc = size_t(shCount(clusterIntensityOrder[cc]));
+                const double* Ic = &clusterIntensity[clusterIntensityOffset[cc]];
+                for (int ch = 0; ch < 3; ++ch)
+                    for (size_t i = 0; i < nc; ++i) I[size_t(ch) * n + i] += Ic[size_t(ch) * nc + i];
                 for (int ch = 0; ch < 3; ++ch) M[ch] += clusterImax[cc * 3 + size_t(ch)];
-            } else {
-                // A diffuse element of area A and radiosity B: I(ω) = (B A/π) T_n(ω).
-                const Element& e = elements[refIndex(child)];
-                shEvaluate(clusterOrder, e.normal, y);
-                for (int ch = 0; ch < 3; ++ch) {
-                    const double g = e.radiosity[ch] * e.area * kInvPi;
-                    M[ch] += g;
-                    if (g == 0) continue;
-                    double* Ic = I + size_t(ch) * n;
-                    for (int l = 0; l <= clusterOrder; ++l) {
-                        const double a = g * clusterTangent[size_t(l)];
-                        for (int m = -l; m <= l; ++m) Ic[shIndex(l, m)] += a * y[shIndex(l, m)];
-                    }
+                continue;
+            }
+            const Element& e = elements[refIndex(child)];
+            if (e.glossy >= 0) {
+                const size_t slot = size_t(e.glossy);
+                const size_t ng = size_t(shCount(glossyOrder[slot]));
+                for (int ch = 0; ch < 3; ++ch)
+                    for (size_t i = 0; i < std::min(ng, n); ++i)
+                        I[size_t(ch) * n + i] += glossyOut[glossyOffset[slot] + size_t(ch) * ng + i];
+                const Rgb b = intensityBound(child);
+                for (int ch = 0; ch < 3; ++ch) M[ch] += b[ch];
+                continue;
+            }
+            // A diffuse element of area A and radiosity B: I(ω) = (B A/π) T_n(ω), kept at
+            // the base order (diffuse content pays nothing extra in glossy clusters).
+            shEvaluate(clusterOrder, e.normal, y);
+            for (int ch = 0; ch < 3; ++ch) {
+                const double g = e.radiosity[ch] * e.area * kInvPi;
+                M[ch] += g;
+                if (g == 0) continue;
+                double* Ic = I + size_t(ch) * n;
+                for (int l = 0; l <= clusterOrder; ++l) {
+                    const double a = g * clusterTangent[size_t(l)];
+                    for (int m = -l; m <= l; ++m) Ic[shIndex(l, m)] += a * y[shIndex(l, m)];
                 }
             }
         }

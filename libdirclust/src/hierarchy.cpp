@@ -53,7 +53,50 @@ void Impl::chooseFrame() {
     }
 }
 
+uint32_t Impl::addGlossySlot(uint32_t element, uint32_t frameHint) {
+    Element& e = elements[element];
+    const int order = glossyMaterials[e.material].order;
+    const uint32_t slot = uint32_t(glossyElement.size());
+    e.glossy = int32_t(slot);
+    glossyElement.push_back(element);
+    glossyOffset.push_back(glossyIncident.size());
+    glossyOrder.push_back(order);
+    if (frameHint == kNone) {
+        frames.push_back(std::make_unique<ShFrame>(maxGlossyOrder, e.normal));
+        frameHint = uint32_t(frames.size() - 1);
+    }
+    glossyFrame.push_back(frameHint);
+    const size_t n = 3 * size_t(shCount(order));
+    glossyIncident.resize(glossyIncident.size() + n, 0.0);
+    glossyIncidentLight.resize(glossyIncidentLight.size() + n, 0.0);
+    glossyOut.resize(glossyOut.size() + n, 0.0);
+    glossyClampScale.push_back({1, 1, 1});
+    // A glossy emitter is a Lambertian emitter: I = (Be A/π) T_n.
+    for (int ch = 0; ch < 3; ++ch)
+        shAddTangentSphere(order, e.normal, e.emitted[ch] * e.area * kInvPi,
+                           &glossyOut[glossyOffset[slot] + size_t(ch) * size_t(shCount(order))]);
+    return slot;
+}
+
 void Impl::buildElements() {
+    // One BRDF transfer per glossy material; the back side of a two-sided face is its own
+    // one-sided element, so the transfer is built one-sided.
+    glossyMaterials.clear();
+    glossyMaterials.resize(scene.materials.size());
+    maxGlossyOrder = 0;
+    for (size_t m = 0; m < scene.materials.size(); ++m) {
+        const Material& mat = scene.materials[m];
+        if (!mat.isGlossy()) continue;
+        Material oneSided = mat;
+        oneSided.twoSided = false;
+        const int order = glossyOrderForExponent(mat.exponent, options.glossyOrderCap);
+        glossyMaterials[m].order = order;
+        glossyMaterials[m].transfer = std::make_unique<GlossyTransfer>(oneSided, order, order, options.glossyWindow);
+        maxGlossyOrder = std::max(maxGlossyOrder, order);
+    }
+    glossyQuadrature.clear();
+    glossyQuadrature.resize(size_t(maxGlossyOrder + 1));
+    for (int o = 0; o <= maxGlossyOrder; ++o) glossyQuadrature[size_t(o)] = std::make_unique<ShQuadrature>(4 * o + 4);
     for (uint32_t o = 0; o < scene.objects.size(); ++o) {
         const Object& object = scene.objects[o];
         const Material& m = scene.materials.at(object.material);
@@ -83,8 +126,10 @@ void Impl::buildElements() {
                 if (m.model == BrdfModel::Phong) e.rho = m.diffuse + m.specular;
                 e.emitted = m.emission * kPi;
                 e.radiosity = e.emitted;
-                roots.push_back(uint32_t(elements.size()));
+                const uint32_t index = uint32_t(elements.size());
+                roots.push_back(index);
                 elements.push_back(e);
+                if (glossyMaterials[object.material].transfer) addGlossySlot(index, kNone);
             }
         }
     }
@@ -199,6 +244,14 @@ void Impl::subdivideElement(uint32_t index) {
     }
     elements[index].firstChild = first;
     elements[index].childCount = uint8_t(children.size());
+    if (parent.glossy >= 0) {
+        // Children of a flat face share its normal, so they share its SH frame.
+        const bool flat = scene.objects[parent.object].levels.empty();
+        for (uint32_t k = 0; k < children.size(); ++k) {
+            elements[first + k].glossy = -1;
+            addGlossySlot(first + k, flat ? glossyFrame[size_t(parent.glossy)] : kNone);
+        }
+    }
 }
 
 double Impl::radiusOf(NodeRef r) const {
@@ -345,7 +398,23 @@ void Impl::buildClusters() {
     for (int l = 0; l <= clusterOrder; ++l)
         clusterTangent[size_t(l)] = tangentSphereCoefficient(l) * shWindowFactor(options.shWindow, l, clusterOrder);
     clusterProjectedArea.assign(clusters.size() * n, 0.0);
-    clusterIntensity.assign(clusters.size() * n * 3, 0.0);
+    // Intensity order per cluster: the largest of the base order and its glossy content's.
+    clusterIntensityOrder.assign(clusters.size(), clusterOrder);
+    if (options.clustering == Clustering::Directional)
+        for (size_t ci = clusters.size(); ci-- > 0;) {
+            const Cluster& c = clusters[ci];
+            for (uint32_t k = 0; k < c.childCount; ++k) {
+                const NodeRef child = clusterChildren[c.firstChild + k];
+                const int o = refKind(child) == NodeKind::Cluster
+                                  ? clusterIntensityOrder[refIndex(child)]
+                                  : (elements[refIndex(child)].glossy >= 0 ? glossyOrder[size_t(elements[refIndex(child)].glossy)] : 0);
+                clusterIntensityOrder[ci] = std::max(clusterIntensityOrder[ci], o);
+            }
+        }
+    clusterIntensityOffset.assign(clusters.size() + 1, 0);
+    for (size_t ci = 0; ci < clusters.size(); ++ci)
+        clusterIntensityOffset[ci + 1] = clusterIntensityOffset[ci] + 3 * size_t(shCount(clusterIntensityOrder[ci]));
+    clusterIntensity.assign(clusterIntensityOffset.back(), 0.0);
     clusterImax.assign(clusters.size() * 3, 0.0);
     if (options.gather == GatherMode::StoredIncoming) {
         clusterStored.assign(clusters.size() * n * 3, 0.0);

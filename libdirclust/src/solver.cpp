@@ -52,6 +52,8 @@ void SolverOptions::validate() const {
     if (shOrder < 0 || shOrder > kMaxShOrder) bad("sh_order", std::to_string(shOrder), "is outside 0..16");
     if (!(epsilon > 0) || !std::isfinite(epsilon)) bad("epsilon", std::to_string(epsilon), "must be a positive number");
     if (rays < 1 || rays > 1024) bad("rays", std::to_string(rays), "is outside 1..1024");
+    if (glossyOrderCap < 2 || glossyOrderCap > kMaxShOrder)
+        bad("glossy_order_cap", std::to_string(glossyOrderCap), "is outside 2..16");
     if (!(timeBudgetSeconds >= 0) || !std::isfinite(timeBudgetSeconds))
         bad("time_budget", std::to_string(timeBudgetSeconds), "must be >= 0");
     if (threads < 0 || threads > 1024) bad("threads", std::to_string(threads), "is outside 0..1024");
@@ -188,9 +190,11 @@ void Solver::solve(const ProgressCallback& progress) {
         bool extrapolated = false;
         double changeBeforeExtrapolation = 0;
         std::vector<Rgb> jacobiIterate;
+        std::vector<double> previousGlossy, jacobiGlossy;
         for (int sweep = 0; sweep < sweeps; ++sweep) {
             previous.resize(d.leaves.size());
             for (size_t k = 0; k < d.leaves.size(); ++k) previous[k] = d.elements[d.leaves[k]].radiosity;
+            previousGlossy = d.glossyOut;
             d.gather(false);
             d.pushPull(false);
             ++iterations;
@@ -212,6 +216,7 @@ void Solver::solve(const ProgressCallback& progress) {
                 // iterate and leave extrapolation off for a while.
                 if (changeAll > changeBeforeExtrapolation) {
                     for (size_t k = 0; k < d.leaves.size(); ++k) d.elements[d.leaves[k]].radiosity = jacobiIterate[k];
+                    d.glossyOut = jacobiGlossy;
                     d.pullElements();
                     d.pullClusters(false);
                     cooldown = 8;
@@ -267,6 +272,21 @@ void Solver::solve(const ProgressCallback& progress) {
                         e.radiosity[ch] = std::max(e.emitted[ch], e.radiosity[ch] + l / (1 - l) * delta);
                     }
                 }
+                // Glossy leaves: extrapolate their outgoing distributions the same way.
+                jacobiGlossy = d.glossyOut;
+                for (uint32_t li : d.leaves) {
+                    const Element& e = d.elements[li];
+                    if (e.glossy < 0) continue;
+                    const size_t slot = size_t(e.glossy), n = size_t(shCount(d.glossyOrder[slot]));
+                    for (int ch = 0; ch < 3; ++ch) {
+                        const double l = lam[size_t(ch)];
+                        if (!(l > 0 && l < 0.9999)) continue;
+                        for (size_t i = 0; i < n; ++i) {
+                            const size_t j = d.glossyOffset[slot] + size_t(ch) * n + i;
+                            d.glossyOut[j] += l / (1 - l) * (d.glossyOut[j] - previousGlossy[j]);
+                        }
+                    }
+                }
                 d.pullElements();
                 d.pullClusters(false);  // clusters radiate the extrapolated solution
                 extrapolated = true;
@@ -295,7 +315,10 @@ void Solver::solve(const ProgressCallback& progress) {
     for (uint32_t li : d.leaves) {
         const Element& e = d.elements[li];
         received += e.irradiance * e.area;
-        absorbed += (Rgb(1.0) - e.rho) * e.irradiance * e.area;
+        // A glossy element's albedo depends on the incidence: its absorbed power is what it
+        // received minus what it reflected.
+        if (e.glossy >= 0) absorbed += (e.irradiance - (e.radiosity - e.emitted)) * e.area;
+        else absorbed += (Rgb(1.0) - e.rho) * e.irradiance * e.area;
         outgoing += e.radiosity * e.area;
     }
     Rgb lightOut;
@@ -337,7 +360,7 @@ void Solver::solve(const ProgressCallback& progress) {
     s.bytesShClusters = (d.clusterProjectedArea.capacity() + d.clusterIntensity.capacity() + d.clusterStored.capacity() +
                          d.clusterStoredLight.capacity()) * sizeof(double);
     (void)n;
-    s.bytesShElements = 0;
+    s.bytesShElements = (d.glossyIncident.capacity() + d.glossyIncidentLight.capacity() + d.glossyOut.capacity()) * sizeof(double);
     s.bytesSh = s.bytesShClusters + s.bytesShElements;
     s.bytesTransmittance = 0;
     s.bytesSolver = d.elements.capacity() * sizeof(Element) + d.clusters.capacity() * sizeof(Cluster) +
@@ -382,6 +405,18 @@ Solution Solver::solution() const {
         se.area = e.area * d.worldScale * d.worldScale;
         se.radiosity = e.radiosity;
         se.irradiance = e.irradiance;
+        if (e.glossy >= 0) {
+            const size_t slot = size_t(e.glossy), n = size_t(shCount(d.glossyOrder[slot]));
+            GlossyIntensity g;
+            g.order = d.glossyOrder[slot];
+            g.coefficients.resize(n);
+            // Intensities scale with area: back to world units.
+            const double k = d.worldScale * d.worldScale;
+            for (size_t i = 0; i < n; ++i)
+                for (int ch = 0; ch < 3; ++ch) g.coefficients[i][ch] = d.glossyOut[d.glossyOffset[slot] + size_t(ch) * n + i] * k;
+            se.glossy = int32_t(out.glossy.size());
+            out.glossy.push_back(std::move(g));
+        }
         out.elements.push_back(se);
         const Face& f = d.scene.objects[e.object].faces[e.face];
         out.polygonRadiosity[e.object][f.polygon] += e.radiosity * se.area;

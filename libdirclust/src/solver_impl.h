@@ -8,6 +8,7 @@
 #include <memory>
 #include <vector>
 
+#include "dirclust/glossy.h"
 #include "dirclust/solver.h"
 #include "dirclust/visibility.h"
 
@@ -38,6 +39,7 @@ struct Element {
     Rgb irradiance;     ///< total irradiance after push (leaves)
     float closure = 1;  ///< normalisation factor of the surface part of the irradiance
     bool closed = false;
+    int32_t glossy = -1;  ///< slot in the glossy arrays (Phong material), or -1 (diffuse)
 };
 
 struct Cluster {
@@ -85,6 +87,34 @@ struct Impl {
     std::vector<double> clusterStored;         ///< StoredIncoming: 3 × shCount per cluster (surface)
     std::vector<double> clusterStoredLight;    ///< StoredIncoming: from point lights
     std::vector<double> clusterTangent;        ///< Â_l w_l per band
+
+    // Glossy elements (DESIGN 2.7): per glossy material a BRDF transfer; per glossy element
+    // (slot) the incident distribution D (surface and point-light parts, order of the
+    // material) and the outgoing intensity, in world SH, channel-major.
+    struct GlossyMaterial {
+        std::unique_ptr<GlossyTransfer> transfer;
+        int order = 0;
+    };
+    std::vector<GlossyMaterial> glossyMaterials;  ///< per scene material; transfer null if diffuse
+    std::vector<uint32_t> glossyElement;          ///< element of each slot
+    std::vector<size_t> glossyOffset;             ///< start of each slot's 3 × shCount(order) values
+    std::vector<int> glossyOrder;
+    std::vector<uint32_t> glossyFrame;            ///< index into frames
+    std::vector<double> glossyIncident, glossyIncidentLight, glossyOut;
+    /// Per slot and channel: factor that makes the clamped distribution max(0, I) carry the
+    /// same power as I (√(4π) I_00): clamping a ringing lobe would otherwise add energy.
+    std::vector<std::array<double, 3>> glossyClampScale;
+    std::vector<std::unique_ptr<ShQuadrature>> glossyQuadrature;  ///< per order
+    void updateClampScale(uint32_t slot);
+    std::vector<std::unique_ptr<ShFrame>> frames;
+    std::vector<std::pair<Vec3, uint32_t>> frameOfRoot;  ///< unused placeholder for explicit normals
+    int maxGlossyOrder = 0;
+    /// Per-cluster order and offset of the intensity distribution: clusters with glossy
+    /// content carry the order of that content, the others clusterOrder (DESIGN 2.10).
+    std::vector<int> clusterIntensityOrder;
+    std::vector<size_t> clusterIntensityOffset;
+    uint32_t addGlossySlot(uint32_t element, uint32_t frameHint);
+    void glossyOutgoing(uint32_t slot, const double* incidentSurface, const double* incidentLight, float closure);
 
     std::vector<Link> links;
     std::vector<uint32_t> linkBegin;  ///< CSR over receivers after sortLinks()

@@ -58,13 +58,22 @@ Rgb Impl::intensity(NodeRef r, const Vec3& w, bool unit) const {
             const double cosine = dot(e.normal, w);
             if (cosine <= 0) return Rgb();
             const double g = e.area * kInvPi * cosine;
-            return unit ? Rgb(g) : e.radiosity * g;
+            if (unit) return Rgb(g);
+            if (e.glossy < 0) return e.radiosity * g;
+            const size_t slot = size_t(e.glossy);
+            const int order = glossyOrder[slot];
+            const size_t n = size_t(shCount(order));
+            Rgb out;
+            for (int ch = 0; ch < 3; ++ch)
+                out[ch] = evalClamped(order, &glossyOut[glossyOffset[slot] + size_t(ch) * n], w) * glossyClampScale[slot][size_t(ch)];
+            return out;
         }
         case NodeKind::Cluster: {
-            const size_t n = size_t(shCount(clusterOrder));
-            double y[shCount(kMaxShOrder)];
-            shEvaluate(clusterOrder, w, y);
             const uint32_t c = refIndex(r);
+            const int order = unit ? clusterOrder : clusterIntensityOrder[c];
+            const size_t n = size_t(shCount(order));
+            double y[shCount(kMaxShOrder)];
+            shEvaluate(order, w, y);
             if (unit) {
                 const double* P = &clusterProjectedArea[c * n];
                 double s = 0;
@@ -73,7 +82,7 @@ Rgb Impl::intensity(NodeRef r, const Vec3& w, bool unit) const {
             }
             Rgb out;
             for (int ch = 0; ch < 3; ++ch) {
-                const double* I = &clusterIntensity[(c * 3 + size_t(ch)) * n];
+                const double* I = &clusterIntensity[clusterIntensityOffset[c] + size_t(ch) * n];
                 double s = 0;
                 for (size_t i = 0; i < n; ++i) s += I[i] * y[i];
                 out[ch] = std::max(0.0, s);  // SH ringing must never send negative energy
@@ -112,7 +121,18 @@ Rgb Impl::intensityBound(NodeRef r) const {
         }
         case NodeKind::Element: {
             const Element& e = elements[refIndex(r)];
-            return e.radiosity * (e.area * kInvPi);
+            if (e.glossy < 0) return e.radiosity * (e.area * kInvPi);
+            // |Y_lm| <= √((2l+1)/4π) bounds the SH sum coefficient by coefficient.
+            const size_t slot = size_t(e.glossy);
+            const int order = glossyOrder[slot];
+            const size_t n = size_t(shCount(order));
+            Rgb bound;
+            for (int ch = 0; ch < 3; ++ch)
+                for (int l = 0; l <= order; ++l)
+                    for (int m = -l; m <= l; ++m)
+                        bound[ch] += std::abs(glossyOut[glossyOffset[slot] + size_t(ch) * n + size_t(shIndex(l, m))]) *
+                                     std::sqrt((2 * l + 1) / (4 * kPi));
+            return bound;
         }
         case NodeKind::Cluster: {
             const double* m = &clusterImax[size_t(refIndex(r)) * 3];
@@ -217,8 +237,10 @@ void Impl::evaluateLink(Link& link) const {
     const Vec3 cs = centerOf(s), cr = centerOf(r);
     const Vec3 dir = normalize(cr - cs);
     link.direction = {float(dir.x), float(dir.y), float(dir.z)};
+    // Exact (point-to-polygon) transfer needs a uniform diffuse source, and a glossy
+    // receiver needs the incoming direction: both use the intensity form.
     const bool exact = refKind(s) == NodeKind::Element && refKind(r) == NodeKind::Element &&
-                       !scene.materials[elements[refIndex(s)].material].isGlossy();
+                       elements[refIndex(s)].glossy < 0 && elements[refIndex(r)].glossy < 0;
     link.kind = exact ? LinkKind::Exact : LinkKind::Intensity;
     const int n = options.rays;
     Rng rng(hashLink(options.seed, s, r));

@@ -46,6 +46,14 @@ struct SolverOptions {
     double epsilonStartFactor = 16;
     VisibilityMode visibility = VisibilityMode::Rays;
     int rays = 4;  ///< occlusion rays per link, 1..1024
+    /// Largest SH order of a glossy element (2..16); each glossy material gets the order its
+    /// Phong lobe needs (glossyOrderForExponent), up to this cap.
+    int glossyOrderCap = 8;
+    /// Window on glossy outgoing distributions. Hanning by default: clamping an unwindowed
+    /// narrow lobe at 0 removes its negative ringing and so adds up to ~60% energy (order 8,
+    /// exponent 40; docs/glossy.md); the window keeps that to a few per cent, and the solver
+    /// rescales the clamped distribution to the exact power besides.
+    ShWindow glossyWindow = ShWindow::Hanning;
     GatherMode gather = GatherMode::ImmediatePush;
     /// Smallest element, as a fraction of the total surface area (elements below are leaves).
     double minElementAreaFraction = 2e-5;
