@@ -281,19 +281,22 @@ double Impl::areaOf(NodeRef r) const {
     return 0;
 }
 
+uint32_t Impl::sampledRoot(NodeRef r, double u) const {
+    const Cluster& c = clusters[refIndex(r)];
+    const double a0 = rootAreaPrefix[c.rootBegin], a1 = rootAreaPrefix[c.rootEnd];
+    const double target = a0 + u * (a1 - a0);
+    auto it = std::upper_bound(rootAreaPrefix.begin() + c.rootBegin + 1, rootAreaPrefix.begin() + c.rootEnd + 1, target);
+    size_t k = size_t(it - rootAreaPrefix.begin()) - 1;
+    k = std::min<size_t>(std::max<size_t>(k, c.rootBegin), c.rootEnd - 1);
+    return rootOrder[k];
+}
+
 Vec3 Impl::samplePoint(NodeRef r, double u1, double u2, double u3) const {
     if (refKind(r) == NodeKind::Light) return lights[refIndex(r)].position;
     const Element* e = nullptr;
     if (refKind(r) == NodeKind::Cluster) {
         // An area-weighted point on the surfaces inside the cluster.
-        const Cluster& c = clusters[refIndex(r)];
-        const double a0 = rootAreaPrefix[c.rootBegin], a1 = rootAreaPrefix[c.rootEnd];
-        const double target = a0 + u3 * (a1 - a0);
-        auto it = std::upper_bound(rootAreaPrefix.begin() + c.rootBegin + 1,
-                                   rootAreaPrefix.begin() + c.rootEnd + 1, target);
-        size_t k = size_t(it - rootAreaPrefix.begin()) - 1;
-        k = std::min<size_t>(std::max<size_t>(k, c.rootBegin), c.rootEnd - 1);
-        e = &elements[rootOrder[k]];
+        e = &elements[sampledRoot(r, u3)];
     } else {
         e = &elements[refIndex(r)];
     }

@@ -153,6 +153,7 @@ struct Impl {
     Vec3 centerOf(NodeRef r) const;
     double areaOf(NodeRef r) const;
     Vec3 samplePoint(NodeRef r, double u1, double u2, double u3) const;
+    uint32_t sampledRoot(NodeRef cluster, double u) const;  ///< area-weighted root in a cluster
     void collectLeaves();
 
     // transfer.cpp

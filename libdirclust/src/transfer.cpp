@@ -250,6 +250,20 @@ void Impl::evaluateLink(Link& link) const {
     // radiosity however close the receiver is.
     const double sourceArea = projectedArea(s, dir);
     const double scale = sceneDiagonal;
+    // Receiver points in a cluster are drawn in proportion to each surface's projected area
+    // toward the source (area sampling accepted with probability max(0, −n·ω)): the visible
+    // fraction then weighs surfaces as P_r(−ω) does, so the power the link delivers,
+    // E⊥·V·P_r(−ω), counts surfaces hidden inside the receiver once, and surfaces facing
+    // away do not shadow the rest.
+    auto sampleReceiver = [&](double u1, double u2, double u3) {
+        if (refKind(r) != NodeKind::Cluster) return samplePoint(r, u1, u2, u3);
+        uint32_t root = sampledRoot(r, u3);
+        for (int attempt = 0; attempt < 16; ++attempt) {
+            if (rng.uniform() < std::max(0.0, -dot(elements[root].normal, dir))) break;
+            root = sampledRoot(r, rng.uniform());
+        }
+        return samplePoint(makeRef(NodeKind::Element, root), u1, u2, 0);
+    };
     Segment segments[64];
     double kernel[64];
     double sum = 0, kmin = 1e300, kmax = 0;
@@ -270,12 +284,16 @@ void Impl::evaluateLink(Link& link) const {
             const double sv = (((k / strata) % strata) + rng.uniform()) / strata;
             const double ju = ((k % strata) + rng.uniform()) / strata;
             const double jv = (((k / strata) % strata) + rng.uniform()) / strata;
-            const Vec3 x = samplePoint(r, su, sv, (k + rng.uniform()) / n);
+            const Vec3 x = sampleReceiver(su, sv, (k + rng.uniform()) / n);
             const Vec3 y = samplePoint(s, ju, jv, rng.uniform());
             if (exact) {
                 const Element& es = elements[refIndex(s)];
                 const Element& er = elements[refIndex(r)];
-                kernel[j] = pointToPolygonFormFactor(x, er.normal, es.corners.data(), es.count);
+                // A one-sided source radiates only into the half-space in front of it: a
+                // receiving point behind its plane (a surface under another) gets nothing.
+                kernel[j] = dot(x - es.center, es.normal) > 0
+                                ? pointToPolygonFormFactor(x, er.normal, es.corners.data(), es.count)
+                                : 0.0;
             } else {
                 // Point-to-point factor 1/r², bounded as r → 0 by the disk form
                 // 1/(r² + P_s/π) so close objects can never gain energy.
@@ -289,19 +307,19 @@ void Impl::evaluateLink(Link& link) const {
             const double len = length(seg.direction);
             // Offsets relative to the segment and the scene keep the test scale-invariant.
             const double eps = std::min(1e-4, 1e-6 * scale / std::max(len, 1e-300));
-            double t0 = eps, t1 = 1 - eps;
-            // Visibility between clusters is what lies between them (paper 3.2: intra-
-            // cluster visibility is not treated; a cluster's intensity already counts only
-            // surfaces facing the receiver): the parts of the segment inside the source's
-            // and the receiver's bounds are not tested, or the cluster's own surfaces facing
-            // away would shadow the ones that radiate.
+            double t0 = eps;
+            const double t1 = 1 - eps;
+            // On the source side, the part of the segment inside a source cluster's bounds
+            // is not tested (paper 3.2: intra-cluster visibility is not treated; the
+            // cluster's intensity already counts only surfaces facing the receiver), or its
+            // surfaces facing away would shadow the ones that radiate. The receiver side is
+            // tested in full: clipping it too would deliver light to surfaces covered inside
+            // the receiver on top of the ones covering them, creating energy. (Sampling
+            // source points by intensity instead of clipping was measured as well: on
+            // `cubes` it halves the light reaching the ceiling against the reference.)
             if (refKind(s) == NodeKind::Cluster) {
                 const Cluster& c = clusters[refIndex(s)];
                 t0 = std::max(t0, segmentExit(y, x - y, c.lo, c.hi));
-            }
-            if (refKind(r) == NodeKind::Cluster) {
-                const Cluster& c = clusters[refIndex(r)];
-                t1 = std::min(t1, 1.0 - segmentExit(x, y - x, c.lo, c.hi));
             }
             seg.tNear = float(t0);
             seg.tFar = float(std::max(t0, t1));

@@ -82,7 +82,7 @@ TEST(Solver, PerpendicularRectanglesFormFactor) {
         const uint32_t white = addMaterial(scene, "white", Rgb(1));
         // Receiver (surface 1, width w = 1) in z = 0 facing +z; emitter in x = 0 facing +x.
         addQuad(scene, "receiver", white, {0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0});
-        addQuad(scene, "emitter", lamp, {0, 0, 0}, {0, 0, h}, {0, 1, h}, {0, 1, 0});
+        addQuad(scene, "emitter", lamp, {0, 0, 0}, {0, 1, 0}, {0, 1, h}, {0, 0, h});
         const double expected = perpendicularRectanglesFormFactor(1, h, 1);
         EXPECT_NEAR(solvedFormFactor(scene, 1e-4), expected, 0.01 * expected) << "h " << h;
     }
@@ -239,4 +239,34 @@ TEST(Solver, ErrorEstimateGrowsWithEpsilon) {
     }
     for (size_t i = 1; i < estimates.size(); ++i)
         EXPECT_GT(estimates[i], estimates[i - 1]) << "epsilon index " << i;
+}
+
+TEST(Solver, NearCoincidentSurfacesGainNoEnergy) {
+    // A floor covered by a second floor 1e-4 above it (3e-5 of the scene's size), both
+    // facing up, under a lamp. The covered floor sees only the back of the upper one, which
+    // radiates nothing: it must stay dark, and the solve must not create energy (escaped
+    // power >= 0). Ray offsets are 1e-6 of the scene size, so gaps below that are not
+    // resolved (single-precision rays).
+    Scene scene;
+    const uint32_t lamp = addMaterial(scene, "lamp", Rgb(0), Rgb(5));
+    const uint32_t white = addMaterial(scene, "white", Rgb(0.8));
+    addQuad(scene, "hidden", white, {0, 0, 0}, {0, 0, 2}, {2, 0, 2}, {2, 0, 0}, 2);
+    addQuad(scene, "upper", white, {0, 1e-4, 0}, {0, 1e-4, 2}, {2, 1e-4, 2}, {2, 1e-4, 0}, 2);
+    addQuad(scene, "lamp", lamp, {0.8, 2, 0.8}, {1.2, 2, 0.8}, {1.2, 2, 1.2}, {0.8, 2, 1.2});
+    for (Clustering c : {Clustering::Directional, Clustering::None}) {
+        SolverOptions opt;
+        opt.clustering = c;
+        Solver solver(scene, opt);
+        solver.solve();
+        const SolverStats& s = solver.stats();
+        EXPECT_GE(s.escaped, -1e-9 * s.emitted) << toString(c);
+        const Solution sol = solver.solution();
+        // Without clusters every link is element to element and exact about who sees whom.
+        // A cluster link ignores visibility inside the receiving cluster (paper 3.2), so
+        // with clustering the covered floor shares the light of the one covering it (the
+        // power delivered stays right, which the escaped check above holds it to).
+        if (c == Clustering::None)
+            for (const Rgb& b : sol.polygonRadiosity[0]) EXPECT_LT(b.g, 1e-6) << "the covered floor is lit";
+        for (const Rgb& b : sol.polygonRadiosity[1]) EXPECT_GT(b.g, 0.01) << toString(c);
+    }
 }
