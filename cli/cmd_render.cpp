@@ -4,6 +4,8 @@
 // DIR/report.json "scene". With a scene file: solves it first with the scene's solver
 // defaults (the `solver` block; SolverOptions defaults otherwise). Renders from the scene
 // camera (renderSolution, render.h) to a linear Rec.709 EXR.
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -12,6 +14,7 @@
 #include "commands.h"
 #include "dirclust/error.h"
 #include "dirclust/io/exr_image.h"
+#include "dirclust/io/lightmap.h"
 #include "dirclust/io/output_stage.h"
 #include "dirclust/io/scene_io.h"
 #include "dirclust/io/solution_io.h"
@@ -30,6 +33,8 @@ struct RenderArgs {
     int width = 0, height = 0;
     int samples = 2;
     bool half = false;
+    std::string cameraFrom;
+    double exposure = 0;
 };
 
 fs::path sceneFromReport(const fs::path& dir) {
@@ -81,6 +86,12 @@ void run(const RenderArgs& args, const Globals& globals) {
         if (interrupted()) throw Cancelled();
         solution = solver.solution();
     }
+    if (!args.cameraFrom.empty()) {
+        // Another view of the same solution: the camera of another scene file.
+        const Scene view = io::loadScene(args.cameraFrom);
+        if (!view.camera) throw Error(args.cameraFrom + ": the scene has no camera (key \"camera\")");
+        scene.camera = view.camera;
+    }
     if (!scene.camera)
         throw Error(scene.path + ": the scene has no camera (key \"camera\"), so there is no view to render");
     const Camera& camera = *scene.camera;
@@ -93,7 +104,20 @@ void run(const RenderArgs& args, const Globals& globals) {
     const fs::path out = args.out;
     const fs::path dir = out.has_parent_path() ? out.parent_path() : fs::path(".");
     io::OutputStage stage(dir);
-    io::writeExrRgb(stage.path(out.filename().string()), width, height, image.rgb, args.half);
+    if (out.extension() == ".png") {
+        // A display image: exposure, clamp, sRGB transfer (for documents and previews).
+        std::vector<uint8_t> rgb8(image.rgb.size());
+        for (size_t i = 0; i < image.rgb.size(); ++i) {
+            const double v = std::clamp(double(image.rgb[i]) * std::pow(2.0, args.exposure), 0.0, 1.0);
+            const double srgb = v <= 0.0031308 ? 12.92 * v : 1.055 * std::pow(v, 1 / 2.4) - 0.055;
+            rgb8[i] = uint8_t(std::lround(srgb * 255));
+        }
+        io::writePngRgb8(stage.path(out.filename().string()), width, height, rgb8);
+    } else if (out.extension() == ".exr") {
+        io::writeExrRgb(stage.path(out.filename().string()), width, height, image.rgb, args.half);
+    } else {
+        throw Error("--out " + out.string() + ": the extension must be .exr (linear) or .png (display)");
+    }
     stage.commit();
 }
 
@@ -105,11 +129,13 @@ void addRenderCommand(CLI::App& app, Globals& globals) {
         "render", "Render a solution (a solve's DIR, or a SCENE solved first) from the scene camera to a linear EXR");
     sub->add_option("input", args->input, "Scene file (solved first) or output directory of dirclust solve")
         ->required();
-    sub->add_option("--out", args->out, "Image to write (.exr, linear Rec.709)")->required();
+    sub->add_option("--out", args->out, "Image to write: .exr (linear Rec.709) or .png (display, sRGB)")->required();
     sub->add_option("--width", args->width, "Image width (default: the camera's resolution)")
         ->check(CLI::Range(1, 16384));
     sub->add_option("--height", args->height, "Image height (default: the camera's resolution)")
         ->check(CLI::Range(1, 16384));
+    sub->add_option("--camera-from", args->cameraFrom, "Use the camera of this scene file (another view of the solution)");
+    sub->add_option("--exposure", args->exposure, "PNG output: exposure in stops (default 0)");
     sub->add_option("--samples", args->samples, "Stratified samples per pixel axis (n x n)")
         ->check(CLI::Range(1, 16));
     sub->add_flag("--half", args->half, "16-bit half channels instead of 32-bit float");
