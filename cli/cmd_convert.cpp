@@ -1,13 +1,138 @@
-// Placeholder: registers the subcommand so scripts get a clear message until it lands.
+// dirclust convert IN OUT: scene and mesh conversion by extension (DESIGN 4.2), so that
+// pipelines can script it. Inputs: a scene (.json, .usda) or a polygon mesh (.obj, .ply,
+// .off, .stl: one object with a default material). Outputs: scene JSON (with mesh files
+// beside it), .usda, the geometry as one .obj or .ply, or a POV-Ray scene for POV-Ray's
+// own radiosity (scene_physical.pov's form). Every file goes through a temporary name.
+#include <algorithm>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <system_error>
+
 #include "commands.h"
 #include "dirclust/error.h"
+#include "dirclust/io/mesh_export.h"
+#include "dirclust/io/output_stage.h"
+#include "dirclust/io/pov.h"
+#include "dirclust/io/scene_io.h"
+#include "dirclust/io/scene_json_writer.h"
+#include "dirclust/io/usd.h"
+#include "dirclust/log.h"
 
 namespace dirclust::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr const char* kInputs[] = {".json", ".usda", ".obj", ".ply", ".off", ".stl"};
+constexpr const char* kOutputs[] = {".json", ".usda", ".obj", ".ply", ".pov"};
+
+template <size_t N>
+std::string listOf(const char* const (&extensions)[N]) {
+    std::string list;
+    for (size_t i = 0; i < N; ++i) list += (i == 0 ? "" : i + 1 == N ? " or " : ", ") + std::string(extensions[i]);
+    return list;
+}
+
+template <size_t N>
+bool contains(const char* const (&extensions)[N], const std::string& ext) {
+    return std::any_of(std::begin(extensions), std::end(extensions), [&](const char* e) { return ext == e; });
+}
+
+std::string extensionOf(const fs::path& path) {
+    std::string ext = path.extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+    return ext;
+}
+
+std::string quoted(const std::string& s) { return "\"" + s + "\""; }
+
+void checkExtension(const fs::path& path, const std::string& ext, bool input) {
+    if (input ? contains(kInputs, ext) : contains(kOutputs, ext)) return;
+    throw Error(path.string() + ": unsupported " + (input ? "input" : "output") + " format " +
+                quoted(ext.empty() ? "(no extension)" : ext) + " (convert " + (input ? "reads " : "writes ") +
+                (input ? listOf(kInputs) : listOf(kOutputs)) + ")");
+}
+
+bool sameFile(const fs::path& a, const fs::path& b) {
+    std::error_code ec;
+    if (fs::exists(b, ec) && fs::equivalent(a, b, ec)) return true;
+    const fs::path ca = fs::weakly_canonical(a, ec);
+    if (ec) return false;
+    const fs::path cb = fs::weakly_canonical(b, ec);
+    return !ec && ca == cb;
+}
+
+/// A mesh file as a scene: one object named after the file, with a default material.
+Scene sceneFromMesh(const fs::path& path) {
+    Scene scene;
+    scene.path = path.string();
+    Material material;
+    material.name = "default";  // Material's default reflectance, 0.5
+    scene.materials.push_back(material);
+    Object object;
+    object.name = path.stem().string();
+    if (object.name.empty()) object.name = "mesh";
+    const uint32_t skipped = io::loadMesh(path, object);
+    if (object.faces.empty())
+        throw Error(path.string() + ": the mesh has no faces" +
+                    (skipped ? " (all " + std::to_string(skipped) + " are degenerate)" : std::string()));
+    if (skipped)
+        scene.warnings.push_back(path.string() + ": " + std::to_string(skipped) + " degenerate face" +
+                                 (skipped == 1 ? "" : "s") + " skipped");
+    scene.skippedDegenerateFaces = skipped;
+    scene.objects.push_back(std::move(object));
+    return scene;
+}
+
+void runConvert(const fs::path& in, const fs::path& out) {
+    const std::string inExt = extensionOf(in), outExt = extensionOf(out);
+    checkExtension(in, inExt, true);
+    checkExtension(out, outExt, false);
+    std::error_code ec;
+    if (!fs::exists(in, ec)) throw Error(in.string() + ": no such file (the input of convert)");
+    if (fs::is_directory(in, ec)) throw Error(in.string() + ": is a directory, not a scene or mesh file");
+    if (sameFile(in, out))
+        throw Error(out.string() + ": is the input file too; convert writes a new file (give another OUT)");
+    const fs::path outDir = out.has_parent_path() ? out.parent_path() : fs::path(".");
+    if (!fs::is_directory(outDir, ec))
+        throw Error(out.string() + ": the directory " + quoted(outDir.string()) + " does not exist");
+    if (fs::is_directory(out, ec)) throw Error(out.string() + ": is a directory (give a file name)");
+
+    const bool meshInput = inExt != ".json" && inExt != ".usda";
+    const Scene scene = meshInput ? sceneFromMesh(in) : io::loadScene(in);
+    for (const std::string& w : scene.warnings) log(LogLevel::Warning, w);
+
+    if (outExt == ".json") {
+        io::writeSceneJson(scene, out);
+    } else if (outExt == ".usda") {
+        if (!scene.lights.empty())
+            log(LogLevel::Warning, out.string() + ": " + std::to_string(scene.lights.size()) +
+                                       " light(s) not written (the USD subset has no lights; see docs/usd.md)");
+        io::writeFileAtomic(out, io::writeUsda(scene));
+    } else if (outExt == ".obj") {
+        io::writeFileAtomic(out, io::formatSceneObj(scene));
+    } else if (outExt == ".ply") {
+        io::writeFileAtomic(out, io::formatScenePly(scene));
+    } else {  // .pov
+        io::writeFileAtomic(out, io::povPhysicalScene(scene));
+    }
+    log(LogLevel::Info, "wrote " + out.string() + " (" + std::to_string(scene.objects.size()) + " objects, " +
+                            std::to_string(scene.polygonCount()) + " polygons, from " + in.string() + ")");
+}
+
+}  // namespace
 
 void addConvertCommand(CLI::App& app, Globals&) {
-    CLI::App* sub = app.add_subcommand("convert", "(not available yet)");
-    sub->allow_extras();
-    sub->callback([] { throw Error("dirclust convert: not available in this build yet"); });
+    auto paths = std::make_shared<std::pair<std::string, std::string>>();
+    CLI::App* sub = app.add_subcommand(
+        "convert", "Convert a scene or mesh by extension: IN .json, .usda, .obj, .ply, .off, .stl; "
+                   "OUT .json, .usda, .obj, .ply, .pov");
+    sub->add_option("IN", paths->first, "Scene (.json, .usda) or mesh (.obj, .ply, .off, .stl) to read")->required();
+    sub->add_option("OUT", paths->second,
+                    "File to write (.json with <stem>_meshes/ beside it, .usda, .obj, .ply, .pov)")
+        ->required();
+    sub->callback([paths] { runConvert(paths->first, paths->second); });
 }
 
 }  // namespace dirclust::cli

@@ -7,6 +7,7 @@
 #include "dirclust/io/solution_io.h"
 #include "dirclust/io/usd.h"
 #include "dirclust/render.h"
+#include "usd_lightmaps.h"
 
 namespace dirclust::cli {
 
@@ -20,11 +21,15 @@ ExportSummary writeSolveOutputs(const io::OutputStage& stage, const Scene& scene
     s.files.push_back("solution.bin");
     if (!options.exports) return s;
     step("lightmaps", 0);
-    for (const std::string& f : io::writeLightmaps(stage, scene, solution, options.lightmaps)) s.files.push_back(f);
+    const std::vector<std::string> lightmapFiles = io::writeLightmaps(stage, scene, solution, options.lightmaps);
+    s.files.insert(s.files.end(), lightmapFiles.begin(), lightmapFiles.end());
     step("pov", 0.5);
     io::writePovScenes(stage, scene, solution, io::PovOptions{});
     s.files.insert(s.files.end(), {"scene.pov", "scene_physical.pov"});
-    stage.writeText("scene.usda", io::writeUsda(scene));
+    // scene.usda binds each object's lightmap (UsdUVTexture, raw colour space) and carries
+    // per-vertex displayColor as a fallback.
+    const io::UsdExtras usdExtras = usdLightmapExtras(scene, solution, options.lightmaps, lightmapFiles);
+    stage.writeText("scene.usda", io::writeUsda(scene, &usdExtras));
     s.files.push_back("scene.usda");
     io::writePly(stage.path("scene.ply"), scene, solution);
     s.files.push_back("scene.ply");

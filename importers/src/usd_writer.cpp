@@ -11,6 +11,11 @@
 //   specularColor = k_s, diffuseColor = k_d / (1 - k_s), roughness = (1/(2n+1))^(1/4)).
 //   Two-sided materials become doubleSided meshes.
 // - Point lights have no counterpart in the subset and are listed in a comment.
+// - Extras (a solve's scene.usda): primvars:st from the lightmap UVs (fans merged back into
+//   polygons only where their corner UVs agree, so a polygon object's faceVertexCounts may
+//   split an input polygon; a subdivision cage keeps its faces, and gets no st and no
+//   lightmap when its level-0 faces' UVs do not fit them), per-vertex displayColor, and a
+//   per-mesh lightmap Material in /World/Lightmaps (see usd.h).
 // Float-typed values are written with 9 significant digits (exact for float), matrices with
 // 17 (exact for double).
 #include <algorithm>
@@ -21,6 +26,7 @@
 #include <set>
 #include <sstream>
 
+#include "dirclust/error.h"
 #include "dirclust/io/usd.h"
 
 namespace dirclust::io {
@@ -71,17 +77,24 @@ void writeArray(std::ostringstream& out, const std::string& indent, size_t count
 
 struct Polygons {
     std::vector<std::vector<uint32_t>> vertices;
-    std::vector<std::vector<uint32_t>> uvs;
+    std::vector<std::vector<uint32_t>> uvs;    ///< indices into Object::uvs
+    std::vector<std::vector<Vec2>> uvValues;   ///< from UsdObjectExtras::faceUvs
 };
 
+bool sameUv(const Vec2& a, const Vec2& b) { return a.u == b.u && a.v == b.v; }
+
 /// Faces back into input polygons: a run of triangles of one polygon that fans from the
-/// same first vertex, each starting where the previous ended, is one polygon.
-Polygons polygonsOf(const std::vector<Face>& faces, bool withUvs) {
+/// same first vertex, each starting where the previous ended, is one polygon (when
+/// `withUvs` or `faceUvs`, only where the shared corners' UVs agree too).
+Polygons polygonsOf(const std::vector<Face>& faces, bool withUvs,
+                    const std::vector<std::array<Vec2, 4>>* faceUvs = nullptr) {
     Polygons out;
     for (size_t i = 0; i < faces.size();) {
         const Face& f = faces[i];
         std::vector<uint32_t> poly(f.v.begin(), f.v.begin() + f.count);
         std::vector<uint32_t> uv(f.uv.begin(), f.uv.begin() + f.count);
+        std::vector<Vec2> uvValue;
+        if (faceUvs) uvValue.assign((*faceUvs)[i].begin(), (*faceUvs)[i].begin() + f.count);
         size_t j = i + 1;
         if (f.count == 3)
             for (; j < faces.size(); ++j) {
@@ -89,11 +102,15 @@ Polygons polygonsOf(const std::vector<Face>& faces, bool withUvs) {
                 if (g.count != 3 || g.polygon != f.polygon || g.v[0] != poly[0] || g.v[1] != poly.back())
                     break;
                 if (withUvs && (g.uv[0] != uv[0] || g.uv[1] != uv.back())) break;
+                if (faceUvs && (!sameUv((*faceUvs)[j][0], uvValue[0]) || !sameUv((*faceUvs)[j][1], uvValue.back())))
+                    break;
                 poly.push_back(g.v[2]);
                 uv.push_back(g.uv[2]);
+                if (faceUvs) uvValue.push_back((*faceUvs)[j][2]);
             }
         out.vertices.push_back(std::move(poly));
         out.uvs.push_back(std::move(uv));
+        out.uvValues.push_back(std::move(uvValue));
         i = j;
     }
     return out;
@@ -142,21 +159,77 @@ void writeUvs(std::ostringstream& out, const std::string& in, const std::vector<
     out << "\n";
 }
 
+/// primvars:st (faceVarying, indexed) from per-corner UV values; equal values share an index.
+void writeUvValues(std::ostringstream& out, const std::string& in,
+                   const std::vector<std::vector<Vec2>>& corners) {
+    std::map<std::pair<double, double>, uint32_t> compact;
+    std::vector<Vec2> used;
+    std::vector<uint32_t> indices;
+    for (const auto& face : corners)
+        for (const Vec2& uv : face) {
+            auto [it, inserted] = compact.emplace(std::make_pair(uv.u, uv.v), uint32_t(used.size()));
+            if (inserted) used.push_back(uv);
+            indices.push_back(it->second);
+        }
+    out << in << "texCoord2f[] primvars:st = ";
+    writeArray(out, in, used.size(), 6, [&](std::ostringstream& o, size_t i) {
+        o << "(" << num(used[i].u) << ", " << num(used[i].v) << ")";
+    });
+    out << " (\n" << in << "    interpolation = \"faceVarying\"\n" << in << ")\n";
+    out << in << "int[] primvars:st:indices = ";
+    writeArray(out, in, indices.size(), 24, [&](std::ostringstream& o, size_t i) { o << indices[i]; });
+    out << "\n";
+}
+
+void writeDisplayColors(std::ostringstream& out, const std::string& in, const std::vector<Rgb>& colors,
+                        size_t count) {
+    out << in << "color3f[] primvars:displayColor = ";
+    writeArray(out, in, count, 4, [&](std::ostringstream& o, size_t i) { o << tuple(colors[i]); });
+    out << " (\n" << in << "    interpolation = \"vertex\"\n" << in << ")\n";
+}
+
 const char* usdScheme(const std::string& scheme) {
     if (scheme == "catmull-clark") return "catmullClark";
     if (scheme == "loop") return "loop";
     return "bilinear";
 }
 
-void writeMesh(std::ostringstream& out, const Object& o, const std::string& primName,
-               const Material* material, const std::string& materialPath) {
+/// Writes the Mesh prim; returns whether it bound the lightmap (`lightmapPath`), which needs
+/// primvars:st from the extras.
+bool writeMesh(std::ostringstream& out, const Object& o, const std::string& primName,
+               const Material* material, const std::string& materialPath, const UsdObjectExtras* extra,
+               const std::string& lightmapPath) {
     const std::string in = "        ";
+    const std::vector<std::array<Vec2, 4>>* extraUvs =
+        extra && !extra->faceUvs.empty() ? &extra->faceUvs : nullptr;
+    // Polygons and their lightmap UVs first: whether the lightmap can be bound depends on them.
+    Polygons polygons;
+    bool extraUvsFit = extraUvs != nullptr;
+    if (o.subdivision) {
+        if (extraUvs) {
+            polygons = polygonsOf(o.faces, false, extraUvs);
+            extraUvsFit = polygons.vertices == o.subdivision->cageFaces;
+        }
+    } else {
+        polygons = polygonsOf(o.faces, !o.uvs.empty() && !extraUvs, extraUvs);
+    }
+    const bool bindLightmap = extraUvsFit && !lightmapPath.empty();
+
     out << "\n    def Mesh \"" << primName << "\" (\n"
         << "        prepend apiSchemas = [\"MaterialBindingAPI\"]\n    )\n    {\n";
     out << in << "uniform bool doubleSided = " << (material && material->twoSided ? 1 : 0) << "\n";
     out << in << "uniform token orientation = \"rightHanded\"\n";
-    if (!materialPath.empty()) out << in << "rel material:binding = <" << materialPath << ">\n";
+    if (bindLightmap) {
+        out << in << "rel material:binding = <" << lightmapPath << ">\n";
+        if (!materialPath.empty()) out << in << "custom rel dirclust:physicalMaterial = <" << materialPath << ">\n";
+    } else if (!materialPath.empty()) {
+        out << in << "rel material:binding = <" << materialPath << ">\n";
+    }
+    if (extraUvs && !extraUvsFit)
+        out << in << "# dirclust: the lightmap UVs do not fit the cage faces; no primvars:st, no lightmap\n";
     const bool withUvs = !o.uvs.empty();
+    const size_t pointCount = o.subdivision ? o.subdivision->cagePositions.size() : o.positions.size();
+    if (extra && !extra->vertexColors.empty()) writeDisplayColors(out, in, extra->vertexColors, pointCount);
     if (o.subdivision) {
         const SubdivisionSource& s = *o.subdivision;
         writePoints(out, in, s.cagePositions);
@@ -187,20 +260,77 @@ void writeMesh(std::ostringstream& out, const Object& o, const std::string& prim
                        [&](std::ostringstream& w, size_t i) { w << num(s.corners[i][1]); });
             out << "\n";
         }
-        if (withUvs) {
+        if (extraUvs) {
+            if (extraUvsFit) writeUvValues(out, in, polygons.uvValues);
+        } else if (withUvs) {
             // The cage corners' UVs are those of the level-0 faces (a fan per n-gon).
             const Polygons roots = polygonsOf(o.faces, true);
             if (roots.vertices.size() == s.cageFaces.size())
                 writeUvs(out, in, o.uvs, roots.uvs);
         }
     } else {
-        const Polygons polygons = polygonsOf(o.faces, withUvs);
         writePoints(out, in, o.positions);
         writeTopology(out, in, polygons.vertices);
         out << in << "uniform token subdivisionScheme = \"none\"\n";
-        if (withUvs) writeUvs(out, in, o.uvs, polygons.uvs);
+        if (extraUvs) writeUvValues(out, in, polygons.uvValues);
+        else if (withUvs) writeUvs(out, in, o.uvs, polygons.uvs);
     }
     out << "    }\n";
+    return bindLightmap;
+}
+
+/// A per-mesh Material displaying the lightmap: black diffuse, emission from the texture.
+void writeLightmapMaterial(std::ostringstream& out, const std::string& primName, const std::string& path,
+                           const std::string& file) {
+    const std::string in = "                ";
+    out << "\n        def Material \"" << primName << "\"\n        {\n"
+        << "            token outputs:surface.connect = <" << path << "/PreviewSurface.outputs:surface>\n\n"
+        << "            def Shader \"PreviewSurface\"\n            {\n"
+        << in << "uniform token info:id = \"UsdPreviewSurface\"\n"
+        << in << "int inputs:useSpecularWorkflow = 1\n"
+        << in << "color3f inputs:diffuseColor = (0, 0, 0)\n"
+        << in << "color3f inputs:specularColor = (0, 0, 0)\n"
+        << in << "color3f inputs:emissiveColor.connect = <" << path << "/Lightmap.outputs:rgb>\n"
+        << in << "token outputs:surface\n"
+        << "            }\n\n"
+        << "            def Shader \"Lightmap\"\n            {\n"
+        << in << "uniform token info:id = \"UsdUVTexture\"\n"
+        << in << "asset inputs:file = @" << file << "@\n"
+        << in << "token inputs:sourceColorSpace = \"raw\"\n"
+        << in << "float2 inputs:st.connect = <" << path << "/PrimvarSt.outputs:result>\n"
+        << in << "token inputs:wrapS = \"clamp\"\n"
+        << in << "token inputs:wrapT = \"clamp\"\n"
+        << in << "float3 outputs:rgb\n"
+        << "            }\n\n"
+        << "            def Shader \"PrimvarSt\"\n            {\n"
+        << in << "uniform token info:id = \"UsdPrimvarReader_float2\"\n"
+        << in << "string inputs:varname = \"st\"\n"
+        << in << "float2 outputs:result\n"
+        << "            }\n        }\n";
+}
+
+void checkExtras(const Scene& scene, const UsdExtras& extras) {
+    if (extras.objects.empty()) return;
+    if (extras.objects.size() != scene.objects.size())
+        throw Error("writeUsda: extras for " + std::to_string(extras.objects.size()) + " objects, the scene has " +
+                    std::to_string(scene.objects.size()));
+    for (size_t i = 0; i < scene.objects.size(); ++i) {
+        const Object& o = scene.objects[i];
+        const UsdObjectExtras& e = extras.objects[i];
+        const std::string where = "writeUsda: object \"" + o.name + "\": ";
+        if (!e.faceUvs.empty() && e.faceUvs.size() != o.faces.size())
+            throw Error(where + std::to_string(e.faceUvs.size()) + " lightmap UV faces for " +
+                        std::to_string(o.faces.size()) + " faces");
+        if (!e.vertexColors.empty() && e.vertexColors.size() != o.positions.size())
+            throw Error(where + std::to_string(e.vertexColors.size()) + " vertex colours for " +
+                        std::to_string(o.positions.size()) + " positions");
+        if (o.subdivision && e.vertexColors.size() < o.subdivision->cagePositions.size() && !e.vertexColors.empty())
+            throw Error(where + "fewer vertex colours than cage vertices");
+        if (!e.lightmapFile.empty() && e.faceUvs.empty())
+            throw Error(where + "lightmap \"" + e.lightmapFile + "\" without UVs");
+        if (e.lightmapFile.find_first_of("@\n\r") != std::string::npos)
+            throw Error(where + "lightmap path \"" + e.lightmapFile + "\" cannot be written as a USD asset path");
+    }
 }
 
 void writeMaterial(std::ostringstream& out, const Material& m, const std::string& primName,
@@ -258,7 +388,11 @@ void writeCamera(std::ostringstream& out, const Camera& c, const std::string& pr
 
 }  // namespace
 
-std::string writeUsda(const Scene& scene) {
+std::string writeUsda(const Scene& scene, const UsdExtras* extras) {
+    if (extras) checkExtras(scene, *extras);
+    auto extraOf = [&](size_t i) -> const UsdObjectExtras* {
+        return extras && !extras->objects.empty() ? &extras->objects[i] : nullptr;
+    };
     std::ostringstream out;
     out << "#usda 1.0\n(\n"
         << "    defaultPrim = \"World\"\n"
@@ -273,7 +407,7 @@ std::string writeUsda(const Scene& scene) {
     }
     out << "def Xform \"World\"\n{";
 
-    Names objectNames({"Looks", "camera"});
+    Names objectNames({"Looks", "Lightmaps", "camera"});
     Names materialNames({});
     std::vector<std::string> materialPaths;
     std::vector<std::string> materialPrims;
@@ -281,20 +415,33 @@ std::string writeUsda(const Scene& scene) {
         materialPrims.push_back(materialNames.make(m.name));
         materialPaths.push_back("/World/Looks/" + materialPrims.back());
     }
-    for (const Object& o : scene.objects) {
+    std::vector<std::pair<std::string, std::string>> lightmapMaterials;  // prim name, file
+    for (size_t i = 0; i < scene.objects.size(); ++i) {
+        const Object& o = scene.objects[i];
         const bool hasFaces = o.subdivision ? !o.subdivision->cageFaces.empty() : !o.faces.empty();
         if (!hasFaces) {
             out << "\n    # object \"" << o.name << "\" has no faces and is not written\n";
             continue;
         }
         const bool bound = o.material < scene.materials.size();
-        writeMesh(out, o, objectNames.make(o.name), bound ? &scene.materials[o.material] : nullptr,
-                  bound ? materialPaths[o.material] : std::string());
+        const std::string primName = objectNames.make(o.name);
+        const UsdObjectExtras* extra = extraOf(i);
+        const std::string lightmapPath =
+            extra && !extra->lightmapFile.empty() ? "/World/Lightmaps/" + primName : std::string();
+        if (writeMesh(out, o, primName, bound ? &scene.materials[o.material] : nullptr,
+                      bound ? materialPaths[o.material] : std::string(), extra, lightmapPath))
+            lightmapMaterials.emplace_back(primName, extra->lightmapFile);
     }
     if (!scene.materials.empty()) {
         out << "\n    def Scope \"Looks\"\n    {";
         for (size_t i = 0; i < scene.materials.size(); ++i)
             writeMaterial(out, scene.materials[i], materialPrims[i], materialPaths[i]);
+        out << "    }\n";
+    }
+    if (!lightmapMaterials.empty()) {
+        out << "\n    def Scope \"Lightmaps\"\n    {";
+        for (const auto& [primName, file] : lightmapMaterials)
+            writeLightmapMaterial(out, primName, "/World/Lightmaps/" + primName, file);
         out << "    }\n";
     }
     if (scene.camera) writeCamera(out, *scene.camera, "camera");

@@ -264,6 +264,9 @@ void Impl::evaluateLink(Link& link) const {
         }
         return samplePoint(makeRef(NodeKind::Element, root), u1, u2, 0);
     };
+    uint32_t mask = 0xFFFFFFFFu;
+    if (refKind(s) == NodeKind::Element) mask &= Visibility::maskExcluding(scene, elements[refIndex(s)].object);
+    if (refKind(r) == NodeKind::Element) mask &= Visibility::maskExcluding(scene, elements[refIndex(r)].object);
     Segment segments[64];
     double kernel[64];
     double sum = 0, kmin = 1e300, kmax = 0;
@@ -322,6 +325,7 @@ void Impl::evaluateLink(Link& link) const {
                 t0 = std::max(t0, segmentExit(y, x - y, c.lo, c.hi));
             }
             seg.tNear = float(t0);
+            seg.mask = mask;
             seg.tFar = float(std::max(t0, t1));
         }
         uint8_t blocked[64];

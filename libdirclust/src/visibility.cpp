@@ -39,20 +39,30 @@ void addFaces(const Object& object, const std::vector<Face>& faces, std::vector<
 Visibility::Visibility(const Scene& scene, const Vec3& origin, double scale) : m_impl(std::make_unique<Impl>()) {
     m_impl->device = rtcNewDevice("threads=0");
     if (!m_impl->device) throw Error("Embree: cannot create a device");
-    std::vector<float> vertices;
-    std::vector<uint32_t> indices;
-    for (const Object& o : scene.objects)
-        addFaces(o, o.levels.empty() ? o.faces : o.levels.back().faces, vertices, indices, origin, scale);
+    // Group 0: objects without explicit levels; groups 1..31: subdivision objects by index
+    // mod 31, each its own geometry with mask bit 1 << group.
+    std::vector<std::vector<float>> vertices(32);
+    std::vector<std::vector<uint32_t>> indices(32);
+    for (uint32_t i = 0; i < scene.objects.size(); ++i) {
+        const Object& o = scene.objects[i];
+        const int group = o.levels.empty() ? 0 : 1 + int(i % 31);
+        addFaces(o, o.levels.empty() ? o.faces : o.levels.back().faces, vertices[size_t(group)], indices[size_t(group)],
+                 origin, scale);
+    }
     m_impl->scene = rtcNewScene(m_impl->device);
     rtcSetSceneBuildQuality(m_impl->scene, RTC_BUILD_QUALITY_HIGH);
-    if (!indices.empty()) {
+    for (int group = 0; group < 32; ++group) {
+        const auto& vs = vertices[size_t(group)];
+        const auto& is = indices[size_t(group)];
+        if (is.empty()) continue;
         RTCGeometry g = rtcNewGeometry(m_impl->device, RTC_GEOMETRY_TYPE_TRIANGLE);
         float* vb = static_cast<float*>(rtcSetNewGeometryBuffer(
-            g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), vertices.size() / 3));
-        std::copy(vertices.begin(), vertices.end(), vb);
+            g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), vs.size() / 3));
+        std::copy(vs.begin(), vs.end(), vb);
         uint32_t* ib = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(
-            g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(uint32_t), indices.size() / 3));
-        std::copy(indices.begin(), indices.end(), ib);
+            g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(uint32_t), is.size() / 3));
+        std::copy(is.begin(), is.end(), ib);
+        rtcSetGeometryMask(g, 1u << group);
         rtcCommitGeometry(g);
         rtcAttachGeometry(m_impl->scene, g);
         rtcReleaseGeometry(g);
@@ -81,7 +91,7 @@ void Visibility::occluded(const Segment* segments, size_t count, uint8_t* occlud
             r.org_x[k] = float(s.origin.x); r.org_y[k] = float(s.origin.y); r.org_z[k] = float(s.origin.z);
             r.dir_x[k] = float(s.direction.x); r.dir_y[k] = float(s.direction.y); r.dir_z[k] = float(s.direction.z);
             r.tnear[k] = s.tNear; r.tfar[k] = s.tFar;
-            r.time[k] = 0; r.mask[k] = 0xFFFFFFFF; r.id[k] = 0; r.flags[k] = 0;
+            r.time[k] = 0; r.mask[k] = s.mask; r.id[k] = 0; r.flags[k] = 0;
         }
         rtcOccluded16(valid, m_impl->scene, &context, &r);
         for (int k = 0; k < 16; ++k) occluded[i + size_t(k)] = r.tfar[k] < 0 ? 1 : 0;
@@ -91,7 +101,7 @@ void Visibility::occluded(const Segment* segments, size_t count, uint8_t* occlud
         RTCRay r;
         r.org_x = float(s.origin.x); r.org_y = float(s.origin.y); r.org_z = float(s.origin.z);
         r.dir_x = float(s.direction.x); r.dir_y = float(s.direction.y); r.dir_z = float(s.direction.z);
-        r.tnear = s.tNear; r.tfar = s.tFar; r.time = 0; r.mask = 0xFFFFFFFF; r.id = 0; r.flags = 0;
+        r.tnear = s.tNear; r.tfar = s.tFar; r.time = 0; r.mask = s.mask; r.id = 0; r.flags = 0;
         rtcOccluded1(m_impl->scene, &context, &r);
         occluded[i] = r.tfar < 0 ? 1 : 0;
     }
@@ -116,5 +126,10 @@ bool Visibility::intersect(const Vec3& origin, const Vec3& direction, double tFa
 }
 
 uint64_t Visibility::raysCast() const { return m_impl->rays.load(); }
+
+uint32_t Visibility::maskExcluding(const Scene& scene, uint32_t object) {
+    if (object >= scene.objects.size() || scene.objects[object].levels.empty()) return 0xFFFFFFFFu;
+    return ~(1u << (1 + object % 31));
+}
 
 }  // namespace dirclust

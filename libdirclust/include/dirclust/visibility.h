@@ -16,6 +16,10 @@ struct Segment {
     Vec3 direction;
     float tNear = 0;
     float tFar = 1;
+    /// Geometry groups tested (Visibility::maskExcluding): surfaces of a subdivision
+    /// object are flat elements lying off its limit surface until refined, so a segment
+    /// ending on one must not be blocked by that object's own (finest-level) triangles.
+    uint32_t mask = 0xFFFFFFFFu;
 };
 
 class Visibility {
@@ -35,6 +39,11 @@ public:
     bool intersect(const Vec3& origin, const Vec3& direction, double tFar, double* tHit) const;
 
     uint64_t raysCast() const;
+
+    /// The mask that ignores object `object`'s own triangles when it has an explicit
+    /// (subdivision) hierarchy; other objects keep blocking. Objects with hierarchies share
+    /// 31 mask bits (index mod 31), so beyond 31 of them some also ignore each other.
+    static uint32_t maskExcluding(const Scene& scene, uint32_t object);
 
 private:
     struct Impl;
