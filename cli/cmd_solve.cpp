@@ -22,7 +22,8 @@ struct SolveArgs {
     std::string scene, out, clustering, visibility, gather, window;
     int shOrder = 2, rays = 4, threads = 0, glossyCap = 8;
     double epsilon = 1e-3, timeBudget = 0;
-    uint64_t seed = 1, maxMemory = 0;
+    uint64_t seed = 1;
+    double maxMemory = 0;
     bool summary = false, noExports = false, floatExr = false;
     int lightmapSize = 256;
     double texelsPerUnit = 0;
@@ -82,7 +83,7 @@ void runSolve(const SolveArgs& a, const Globals& globals) {
     opt.threads = a.threads;
     opt.seed = a.seed;
     opt.timeBudgetSeconds = a.timeBudget;
-    opt.maxMemoryBytes = a.maxMemory ? a.maxMemory : defaultMaxMemory();
+    opt.maxMemoryBytes = a.maxMemory > 0 ? uint64_t(a.maxMemory) : defaultMaxMemory();
     opt.validate();
 
     const auto t1 = std::chrono::steady_clock::now();
@@ -195,20 +196,26 @@ void addSolveCommand(CLI::App& app, Globals& globals) {
     sub->add_option("scene", args->scene, "Scene file (.json or .usda)")->required();
     sub->add_option("--out,-o", args->out, "Output directory")->required();
     args->clusteringOpt = sub->add_option("--clustering", args->clustering, "directional | isotropic | none (default directional)");
-    args->shOrderOpt = sub->add_option("--sh-order", args->shOrder, "SH order of cluster distributions (0..16, default 2)");
-    args->glossyCapOpt = sub->add_option("--glossy-order-cap", args->glossyCap, "Largest SH order of glossy elements (2..16, default 8)");
+    args->shOrderOpt = sub->add_option("--sh-order", args->shOrder, "SH order of cluster distributions (0..16, default 2)")
+                           ->check(CLI::Range(0, kMaxShOrder));
+    args->glossyCapOpt = sub->add_option("--glossy-order-cap", args->glossyCap, "Largest SH order of glossy elements (2..16, default 8)")
+                             ->check(CLI::Range(2, kMaxShOrder));
     sub->add_option("--sh-window", args->window, "none | hanning | lanczos (default none)")->default_val("none");
-    args->epsilonOpt = sub->add_option("--epsilon", args->epsilon, "Refinement threshold relative to emitted power (default 1e-3)");
-    sub->add_option("--time-budget", args->timeBudget, "Seconds for refinement and solve (0 = unlimited)");
+    args->epsilonOpt = sub->add_option("--epsilon", args->epsilon, "Refinement threshold relative to emitted power (default 1e-3)")
+                           ->check(CLI::PositiveNumber);
+    sub->add_option("--time-budget", args->timeBudget, "Seconds for refinement and solve (0 = unlimited)")
+        ->check(CLI::NonNegativeNumber);
     args->visibilityOpt = sub->add_option("--visibility", args->visibility, "rays | extinction | isotropic-extinction");
-    args->raysOpt = sub->add_option("--rays", args->rays, "Occlusion rays per link (1..1024, default 4)");
+    args->raysOpt = sub->add_option("--rays", args->rays, "Occlusion rays per link (1..1024, default 4)")->check(CLI::Range(1, 1024));
     sub->add_option("--gather", args->gather, "immediate-push (default) | stored");
-    sub->add_option("--threads", args->threads, "Worker threads (0 = all)");
+    sub->add_option("--threads", args->threads, "Worker threads (0 = all)")->check(CLI::Range(0, 1024));
     sub->add_option("--seed", args->seed, "Random seed for visibility samples");
-    sub->add_option("--max-memory", args->maxMemory, "Stop refinement before using this many bytes (default: half of RAM)");
+    sub->add_option("--max-memory", args->maxMemory, "Stop refinement before using this many bytes (default: half of RAM)")
+        ->check(CLI::NonNegativeNumber);
     sub->add_flag("--summary", args->summary, "Print per-object radiosity and the energy balance on stdout");
     sub->add_flag("--no-exports", args->noExports, "Write only report.json, faces.csv and solution.bin");
-    sub->add_option("--lightmap-size", args->lightmapSize, "Largest lightmap atlas side in texels (default 256)");
+    sub->add_option("--lightmap-size", args->lightmapSize, "Largest lightmap atlas side in texels (default 256)")
+        ->check(CLI::Range(8, 16384));
     sub->add_option("--texels-per-unit", args->texelsPerUnit, "Lightmap texel density (overrides --lightmap-size)");
     sub->add_option("--color-space", args->colorSpace, "Lightmap colour space in the OCIO config (default lin_rec709)");
     sub->add_flag("--float", args->floatExr, "32-bit float lightmaps (default half)");

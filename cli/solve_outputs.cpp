@@ -41,7 +41,7 @@ ExportSummary writeSolveOutputs(const io::OutputStage& stage, const Scene& scene
         io::writeExrRgb(stage.path("render.exr"), image.width, image.height, image.rgb, false);
         s.files.push_back("render.exr");
     }
-    step("export", 1);
+    step("done", 1);
     return s;
 }
 

@@ -2,12 +2,14 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cstring>
 #include <fstream>
 #include <mutex>
 #include <random>
 #include <set>
+#include <vector>
 
 #include "dirclust/error.h"
 
@@ -31,6 +33,11 @@ OutputStage::OutputStage(const fs::path& dir) : m_dir(dir) {
     std::error_code ec;
     if (fs::exists(m_dir, ec) && !fs::is_directory(m_dir, ec))
         throw Error(m_dir.string() + ": output path exists and is not a directory");
+    // Remember the topmost directory we create, so a failed run can remove it again.
+    for (fs::path p = fs::absolute(m_dir, ec); !p.empty() && !fs::exists(p, ec); p = p.parent_path()) {
+        m_created = p;
+        if (p == p.parent_path()) break;
+    }
     fs::create_directories(m_dir, ec);
     if (ec) throw Error(m_dir.string() + ": cannot create output directory: " + ec.message());
     m_stage = m_dir / (".dirclust-tmp-" + uniqueSuffix());
@@ -45,6 +52,17 @@ OutputStage::OutputStage(const fs::path& dir) : m_dir(dir) {
 OutputStage::~OutputStage() {
     std::error_code ec;
     fs::remove_all(m_stage, ec);
+    // A run that did not commit leaves no directory it created (if nothing else is there).
+    if (!m_committed && !m_created.empty()) {
+        bool empty = true;
+        for (auto it = fs::recursive_directory_iterator(m_created, ec); !ec && it != fs::recursive_directory_iterator();
+             it.increment(ec))
+            if (!it->is_directory()) {
+                empty = false;
+                break;
+            }
+        if (empty && !ec) fs::remove_all(m_created, ec);
+    }
     std::lock_guard<std::mutex> lock(g_stagesMutex);
     activeStages().erase(m_stage.string());
 }
@@ -67,16 +85,44 @@ void OutputStage::writeText(const std::string& relative, const std::string& cont
 
 void OutputStage::commit() {
     std::error_code ec;
-    for (auto it = fs::recursive_directory_iterator(m_stage, ec);
-         it != fs::recursive_directory_iterator(); it.increment(ec)) {
-        if (ec) break;
-        if (!it->is_regular_file()) continue;
-        const fs::path rel = fs::relative(it->path(), m_stage);
+    std::vector<fs::path> staged;
+    for (auto it = fs::recursive_directory_iterator(m_stage, ec); !ec && it != fs::recursive_directory_iterator();
+         it.increment(ec))
+        if (it->is_regular_file()) staged.push_back(fs::relative(it->path(), m_stage));
+    if (ec) throw Error(m_stage.string() + ": cannot list staged outputs: " + ec.message());
+    std::sort(staged.begin(), staged.end());
+    for (const fs::path& rel : staged)
+        if (fs::is_directory(m_dir / rel, ec))
+            throw Error((m_dir / rel).string() + ": is a directory; cannot replace it with an output file");
+    // Set existing files aside, move the new ones in; undo everything on a failure.
+    const std::string aside = ".dirclust-old-" + uniqueSuffix();
+    std::vector<std::pair<fs::path, fs::path>> setAside;  // (target, backup)
+    std::vector<fs::path> moved;
+    auto rollback = [&] {
+        std::error_code e2;
+        for (const fs::path& t : moved) fs::remove(t, e2);
+        for (const auto& [target, backup] : setAside) fs::rename(backup, target, e2);
+    };
+    for (const fs::path& rel : staged) {
         const fs::path target = m_dir / rel;
         fs::create_directories(target.parent_path(), ec);
-        fs::rename(it->path(), target, ec);
-        if (ec) throw Error(target.string() + ": cannot move output into place: " + ec.message());
+        if (fs::exists(target, ec)) {
+            const fs::path backup = target.string() + aside;
+            fs::rename(target, backup, ec);
+            if (ec) {
+                rollback();
+                throw Error(target.string() + ": cannot replace: " + ec.message());
+            }
+            setAside.emplace_back(target, backup);
+        }
+        fs::rename(m_stage / rel, target, ec);
+        if (ec) {
+            rollback();
+            throw Error(target.string() + ": cannot move output into place: " + ec.message());
+        }
+        moved.push_back(target);
     }
+    for (const auto& entry : setAside) fs::remove(entry.second, ec);
     m_committed = true;
 }
 

@@ -21,13 +21,16 @@ public:
     /// (subfolders are created).
     std::filesystem::path path(const std::string& relative) const;
     void writeText(const std::string& relative, const std::string& content) const;
-    /// Moves every staged file into `dir` (each by rename, replacing older files).
+    /// Moves every staged file into `dir`, all or nothing: existing files are set aside
+    /// first and put back if any move fails; a target that is a directory is an error
+    /// before anything moves.
     void commit();
     const std::filesystem::path& dir() const { return m_dir; }
 
 private:
     std::filesystem::path m_dir;
     std::filesystem::path m_stage;
+    std::filesystem::path m_created;  ///< topmost directory this stage created, if any
     bool m_committed = false;
 };
 
