@@ -32,6 +32,20 @@ struct SolveArgs {
                 *raysOpt = nullptr, *glossyCapOpt = nullptr;
 };
 
+/// Number checks whose messages read well ("--epsilon: -1 is not a positive number").
+CLI::Validator numberAtLeast(double lo, bool strict) {
+    return CLI::Validator(
+        [lo, strict](std::string& text) -> std::string {
+            char* end = nullptr;
+            const double v = std::strtod(text.c_str(), &end);
+            if (end == text.c_str() || *end != '\0' || !std::isfinite(v)) return text + " is not a finite number";
+            if (strict ? !(v > lo) : !(v >= lo))
+                return text + (strict ? " is not above " : " is below ") + CLI::detail::to_string(lo);
+            return std::string();
+        },
+        strict ? "> " + CLI::detail::to_string(lo) : ">= " + CLI::detail::to_string(lo));
+}
+
 ShWindow parseWindow(const std::string& w) {
     if (w == "none") return ShWindow::None;
     if (w == "hanning") return ShWindow::Hanning;
@@ -202,16 +216,16 @@ void addSolveCommand(CLI::App& app, Globals& globals) {
                              ->check(CLI::Range(2, kMaxShOrder));
     sub->add_option("--sh-window", args->window, "none | hanning | lanczos (default none)")->default_val("none");
     args->epsilonOpt = sub->add_option("--epsilon", args->epsilon, "Refinement threshold relative to emitted power (default 1e-3)")
-                           ->check(CLI::PositiveNumber);
+                           ->check(numberAtLeast(0, true));
     sub->add_option("--time-budget", args->timeBudget, "Seconds for refinement and solve (0 = unlimited)")
-        ->check(CLI::NonNegativeNumber);
+        ->check(numberAtLeast(0, false));
     args->visibilityOpt = sub->add_option("--visibility", args->visibility, "rays | extinction | isotropic-extinction");
     args->raysOpt = sub->add_option("--rays", args->rays, "Occlusion rays per link (1..1024, default 4)")->check(CLI::Range(1, 1024));
     sub->add_option("--gather", args->gather, "immediate-push (default) | stored");
     sub->add_option("--threads", args->threads, "Worker threads (0 = all)")->check(CLI::Range(0, 1024));
     sub->add_option("--seed", args->seed, "Random seed for visibility samples");
     sub->add_option("--max-memory", args->maxMemory, "Stop refinement before using this many bytes (default: half of RAM)")
-        ->check(CLI::NonNegativeNumber);
+        ->check(numberAtLeast(0, false));
     sub->add_flag("--summary", args->summary, "Print per-object radiosity and the energy balance on stdout");
     sub->add_flag("--no-exports", args->noExports, "Write only report.json, faces.csv and solution.bin");
     sub->add_option("--lightmap-size", args->lightmapSize, "Largest lightmap atlas side in texels (default 256)")
