@@ -60,7 +60,7 @@ def cornell():
 def simple():
     scene = {
         "format": "dirclust-scene/1", "unit": "m",
-        "camera": {"eye": [2.5,1.6,-4.0], "target": [2.5,1.2,2.5], "up": [0,1,0], "vfov_deg": 50, "resolution": [256,256]},
+        "camera": {"eye": [2.5,1.6,0.3], "target": [2.5,1.0,4.0], "up": [0,1,0], "vfov_deg": 50, "resolution": [256,256]},
         "materials": {"wall": {"reflectance": [0.7,0.7,0.7]}, "box": {"reflectance": [0.5,0.6,0.8]},
                       "lamp": {"reflectance": [0.0,0.0,0.0], "emission": [10,10,10]}},
         "objects": [

@@ -8,7 +8,7 @@ PACKAGES=(
   build-essential cmake pkg-config
   libembree-dev libopenmesh-dev libosd-dev libopenexr-dev libopencolorio-dev libtbb-dev
   libcli11-dev nlohmann-json3-dev libgtest-dev libbenchmark-dev
-  povray gnuplot-nox
+  povray gnuplot-nox chromium
 )
 missing=()
 for p in "${PACKAGES[@]}"; do

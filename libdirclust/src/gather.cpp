@@ -50,7 +50,7 @@ void Impl::gather(bool unit) {
         std::fill(clusterStored.begin(), clusterStored.end(), 0.0);
         std::fill(clusterStoredLight.begin(), clusterStoredLight.end(), 0.0);
     }
-    for (Element& e : elements) e.gatheredSurface = e.gatheredLight = Rgb();
+    for (Element& e : elements) e.gatheredExact = e.gatheredSurface = e.gatheredLight = Rgb();
     if (!unit) {
         std::fill(glossyIncident.begin(), glossyIncident.end(), 0.0);
         std::fill(glossyIncidentLight.begin(), glossyIncidentLight.end(), 0.0);
@@ -67,7 +67,7 @@ void Impl::gather(bool unit) {
                 if (l.kind == LinkKind::Exact) {
                     const Element& es = elements[refIndex(l.source)];
                     Element& er = elements[refIndex(r)];
-                    er.gatheredSurface += (unit ? Rgb(1.0) : es.radiosity) * double(l.transfer);
+                    er.gatheredExact += (unit ? Rgb(1.0) : es.radiosity) * double(l.transfer);
                     continue;
                 }
                 const Rgb perp = intensity(l.source, w, unit) * double(l.transfer);
@@ -135,9 +135,10 @@ void Impl::pushPull(bool unit) {
                     }
                 }
             }
-            Rgb surface, light;
+            Rgb exact, surface, light;
             uint32_t root = leaves[k];
             for (uint32_t e = leaves[k]; e != kNone; e = elements[e].parent) {
+                exact += elements[e].gatheredExact;
                 surface += elements[e].gatheredSurface;
                 light += elements[e].gatheredLight;
                 root = e;
@@ -191,9 +192,10 @@ void Impl::pushPull(bool unit) {
                 }
             }
             if (unit) {
-                leaf.irradiance = surface;
+                // Unit pass: the exact and the approximate form-factor sums, side by side.
+                leaf.irradiance = Rgb(exact.r, surface.r, 0);
             } else {
-                leaf.irradiance = surface * double(leaf.closure) + light;
+                leaf.irradiance = exact * double(leaf.closureExact) + surface * double(leaf.closure) + light;
                 if (glossyLeaf) {
                     glossyOutgoing(uint32_t(leaf.glossy), gs.data(), gl.data(), leaf.closure);
                     // A glossy element's radiosity is its exitance: ∫ I dω / A = √(4π) I_00 / A.
@@ -330,24 +332,35 @@ void Impl::pullClusters(bool unit) {
 
 void Impl::computeClosure() {
     if (!options.closureNormalisation) {
-        for (Element& e : elements) e.closure = 1;
+        for (Element& e : elements) e.closure = e.closureExact = 1;
         return;
     }
     // Unit radiosity on every surface: the gathered irradiance of a leaf is then the sum of
-    // its form factors, which is 1 for a receiver that sees a closed environment.
+    // its form factors, which is 1 for a receiver that sees a closed environment. Exact
+    // element links (point-to-polygon factors) are right as they are; only the approximate
+    // part (cluster and intensity links) is scaled so that the sum reaches 1. Scaling the
+    // whole would let coarse links from dark sources, which refinement never resolves,
+    // amplify the accurate links that carry the light.
     gather(true);
     pushPull(true);
     for (uint32_t li : leaves) {
         Element& e = elements[li];
         uint32_t root = li;
         while (elements[root].parent != kNone) root = elements[root].parent;
-        const double sum = e.irradiance.r;
+        const double exact = e.irradiance.r, approximate = e.irradiance.g;
         e.irradiance = Rgb();
-        // The factor is bounded to [0.1, 10] so that a receiver whose links are far from
-        // resolved cannot amplify noise without limit; isotropic clusters can be off by 4
-        // in the direction of a flat cluster's normal (Φ/4π against BA/π).
-        if (elements[root].closed && sum > 0.1 && sum < 10.0) e.closure = float(1.0 / sum);
-        else e.closure = 1;
+        // Bounded to [0.1, 10] so that a receiver whose links are far from resolved cannot
+        // amplify noise without limit; isotropic clusters can be off by 4 in the direction of
+        // a flat cluster's normal (Φ/4π against BA/π).
+        // When there is (almost) no approximate part to absorb the deficit — everything
+        // refined to exact links, whose jittered receiver points leave a small noise in
+        // their sum — the whole sum is normalised instead.
+        e.closure = e.closureExact = 1;
+        if (!elements[root].closed) continue;
+        const double k = approximate > 0 ? (1.0 - exact) / approximate : 0.0;
+        const double total = exact + approximate;
+        if (exact < 1.0 && k > 0.1 && k < 10.0) e.closure = float(k);
+        else if (total > 0.5 && total < 2.0) e.closure = e.closureExact = float(1.0 / total);
     }
 }
 

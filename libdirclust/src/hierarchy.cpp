@@ -239,7 +239,7 @@ void Impl::subdivideElement(uint32_t index) {
         c.firstChild = kNone;
         c.childCount = 0;
         c.depth = uint8_t(parent.depth + 1);
-        c.gatheredSurface = c.gatheredLight = c.irradiance = Rgb();
+        c.gatheredExact = c.gatheredSurface = c.gatheredLight = c.irradiance = Rgb();
         elements.push_back(c);
     }
     elements[index].firstChild = first;

@@ -35,9 +35,11 @@ struct Element {
     bool back = false;  ///< back side of a two-sided face
     Rgb rho, emitted;   ///< reflectance, emitted radiosity Be = π Le
     Rgb radiosity;      ///< B
-    Rgb gatheredSurface, gatheredLight;  ///< irradiance gathered at this level this sweep
+    Rgb gatheredExact;   ///< irradiance gathered this sweep through exact element links
+    Rgb gatheredSurface, gatheredLight;  ///< through the other links from surfaces / point lights
     Rgb irradiance;     ///< total irradiance after push (leaves)
-    float closure = 1;  ///< normalisation factor of the surface part of the irradiance
+    float closure = 1;       ///< normalisation factor of the approximate (non-exact) surface part
+    float closureExact = 1;  ///< and of the exact part (1 unless the approximate part is absent)
     bool closed = false;
     int32_t glossy = -1;  ///< slot in the glossy arrays (Phong material), or -1 (diffuse)
 };

@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Builds dirclust with AddressSanitizer + UndefinedBehaviorSanitizer (-DDIRCLUST_SANITIZE=ON)
+# in build-asan/ and runs the fast subset of the tests under it (issue 7, item 5).
+#
+#   scripts/test_sanitizers.sh           # the fast subset (about a minute of tests)
+#   scripts/test_sanitizers.sh --all     # the whole suite (slow under ASan)
+#   JOBS=1 scripts/test_sanitizers.sh    # build parallelism (default: 2)
+#
+# Embree, TBB, OpenMesh, OpenSubdiv, OpenEXR and OCIO are the system's uninstrumented
+# libraries: ASan still checks every access our code makes to memory they own, but not the
+# accesses inside them. tests/sanitizers/lsan.supp silences leak reports that originate
+# inside those libraries (allocations they keep for the life of the process); see there.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+BUILD_DIR="${BUILD_DIR:-build-asan}"
+JOBS="${JOBS:-2}"
+
+cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DDIRCLUST_SANITIZE=ON \
+  -DDIRCLUST_BUILD_BENCH=OFF >/dev/null
+cmake --build "$BUILD_DIR" -j"$JOBS"
+
+# exitcode=86: a sanitizer report in a dirclust child process (the CLI tests run the binary)
+# must not look like exit status 1, a user error the tests expect.
+export ASAN_OPTIONS="detect_leaks=1:exitcode=86:abort_on_error=0:strict_string_checks=1:detect_stack_use_after_return=1:check_initialization_order=1"
+export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:exitcode=86"
+export LSAN_OPTIONS="suppressions=$PWD/tests/sanitizers/lsan.supp:print_suppressions=0"
+
+# The fast subset: input readers, the bad-input matrix through the CLI, fuzz regressions,
+# and the core math (SH, BRDFs, form factors, lights), which together exercise every
+# parser and the small solves. Slow under ASan and left to --all: full solves (Solver*,
+# Determinism, Interrupt), the Monte Carlo reference, exporters' end-to-end renders.
+FAST='^(SceneJson|MeshIo|Subdivision|SubdivisionErrors|UsdReader|UsdReaderErrors|UsdRoundTrip|UsdInScene|FuzzRegression|BadInput|BadInput/BadFlags|Sh|ShRotation|Brdf|FormFactor|Light|FacesCsv)\.'
+if [ "${1:-}" = "--all" ]; then
+  ctest --test-dir "$BUILD_DIR" --output-on-failure
+else
+  ctest --test-dir "$BUILD_DIR" --output-on-failure -R "$FAST"
+fi
