@@ -251,10 +251,10 @@ Scan scanOff(std::string_view text, const std::string& file) {
             const std::string_view keyword = tokens[0];
             if (keyword.size() < 3 || keyword.substr(keyword.size() - 3) != "OFF")
                 failAt(file, line, "not an OFF file: expected a header such as \"OFF\", got " + quoteText(keyword));
-            if (std::find(tokens.begin(), tokens.end(), "BINARY") != tokens.end()) {
-                stage = Stage::Done;  // binary OFF: OpenMesh reads it; positions are checked after
-                return false;
-            }
+            // Binary OFF is refused: OpenMesh's reader does not stop on a truncated binary
+            // body (a fuzzed 11-byte "OFF BINARY" file made it loop forever).
+            if (std::find(tokens.begin(), tokens.end(), "BINARY") != tokens.end())
+                failAt(file, line, "binary OFF is not supported; write the mesh as ASCII OFF, OBJ or PLY");
             // 4OFF and nOFF carry other than 3 coordinates per vertex: check indices only.
             checkCoordinates = keyword.find('4') == std::string_view::npos &&
                                keyword.find('n') == std::string_view::npos;
@@ -437,6 +437,10 @@ Scan scanPly(std::string_view text, const std::string& file) {
         } else if (tokens.empty() || tokens[0] == "comment" || tokens[0] == "obj_info") {
         } else if (tokens[0] == "format") {
             if (tokens.size() < 2) failAt(file, line, "PLY format line needs a format");
+            // OpenMesh loops on some malformed version fields (found by fuzzing): only the
+            // one PLY version there is is accepted.
+            if (tokens.size() != 3 || tokens[2] != "1.0")
+                failAt(file, line, "PLY format line should be \"format ENCODING 1.0\", got " + quoteText(content));
             if (tokens[1] == "ascii") encoding = PlyEncoding::Ascii;
             else if (tokens[1] == "binary_little_endian") encoding = PlyEncoding::LittleEndian;
             else if (tokens[1] == "binary_big_endian") encoding = PlyEncoding::BigEndian;
@@ -469,6 +473,8 @@ Scan scanPly(std::string_view text, const std::string& file) {
     });
     if (!ended) fail(file, "PLY header has no end_header line");
     if (!encoding) fail(file, "PLY header has no format line");
+    if (std::none_of(elements.begin(), elements.end(), [](const Element& e) { return e.name == "vertex"; }))
+        fail(file, "PLY header declares no vertex element");
     const std::string_view body = text.substr(std::min(headerBytes, text.size()));
 
     // Refuse counts the file cannot hold before anything is allocated for them: an element

@@ -23,6 +23,7 @@
 
 #include "dirclust/error.h"
 #include "dirclust/io/scene_io.h"
+#include "nesting_guard.h"
 #include "dirclust/io/subdivision.h"
 #include "dirclust/io/usd.h"
 #include "mesh_io_internal.h"
@@ -130,6 +131,7 @@ public:
     JsonDocumentParser(const std::string& text, const std::string& file) : m_text(text), m_file(file) {}
 
     Json parse() {
+        detail::checkNesting(m_text, m_file, 256, false);
         try {
             return Json::parse(m_text, [this](int, nlohmann::json::parse_event_t event, Json& parsed) {
                 track(event, parsed);

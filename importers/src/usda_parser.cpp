@@ -5,6 +5,8 @@
 // three comment styles (#, //, /* */).
 #include "usda_parser.h"
 
+#include "nesting_guard.h"
+
 #include <cctype>
 #include <cmath>
 #include <cstdlib>
@@ -699,6 +701,9 @@ private:
 
 }  // namespace
 
-Layer parse(const std::string& text, const std::string& file) { return Parser(text, file).layer(); }
+Layer parse(const std::string& text, const std::string& file) {
+    detail::checkNesting(text, file, 256, true);
+    return Parser(text, file).layer();
+}
 
 }  // namespace dirclust::io::usda

@@ -1,0 +1,223 @@
+// Running the dirclust binary from tests: fork + exec with stdout and stderr captured to
+// files (no pipes, so a chatty child can never block on a full pipe), an exit status, and
+// a deadline after which the child is killed and the test fails instead of hanging.
+#pragma once
+
+#include <fcntl.h>
+#include <signal.h>
+#include <stdlib.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace dirclust::clitest {
+
+namespace fs = std::filesystem;
+
+inline std::string readFile(const fs::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    std::ostringstream s;
+    s << in.rdbuf();
+    return s.str();
+}
+
+inline void writeFile(const fs::path& p, const std::string& content) {
+    std::ofstream out(p, std::ios::binary | std::ios::trunc);
+    out << content;
+    if (!out) throw std::runtime_error("cannot write " + p.string());
+}
+
+/// A fresh directory under the system temp directory, removed with its contents.
+class TempDir {
+public:
+    explicit TempDir(const std::string& tag = "cli") {
+        std::string pattern = (fs::temp_directory_path() / ("dirclust_" + tag + "_XXXXXX")).string();
+        if (!mkdtemp(pattern.data())) throw std::runtime_error("mkdtemp failed");
+        m_path = pattern;
+    }
+    ~TempDir() {
+        std::error_code ec;
+        // Restore permissions a test may have removed, so that removal succeeds.
+        for (auto it = fs::recursive_directory_iterator(m_path, ec); !ec && it != fs::recursive_directory_iterator();
+             it.increment(ec))
+            fs::permissions(it->path(), fs::perms::owner_all, fs::perm_options::add, ec);
+        fs::remove_all(m_path, ec);
+    }
+    TempDir(const TempDir&) = delete;
+    TempDir& operator=(const TempDir&) = delete;
+    const fs::path& path() const { return m_path; }
+    fs::path operator/(const std::string& name) const { return m_path / name; }
+
+private:
+    fs::path m_path;
+};
+
+/// Every regular file under `dir` (relative path -> bytes), and every directory as an
+/// entry with a trailing '/' and no content: a snapshot to compare before and after a run.
+inline std::map<std::string, std::string> snapshot(const fs::path& dir) {
+    std::map<std::string, std::string> files;
+    std::error_code ec;
+    if (!fs::exists(dir, ec)) return files;
+    for (auto it = fs::recursive_directory_iterator(dir, ec); !ec && it != fs::recursive_directory_iterator();
+         it.increment(ec)) {
+        const std::string rel = fs::relative(it->path(), dir).string();
+        if (it->is_directory())
+            files[rel + "/"] = "";
+        else
+            files[rel] = readFile(it->path());
+    }
+    return files;
+}
+
+inline std::string listing(const std::map<std::string, std::string>& files) {
+    std::string s;
+    for (const auto& [name, content] : files)
+        s += "  " + name + " (" + std::to_string(content.size()) + " bytes, hash " +
+             std::to_string(std::hash<std::string>{}(content) % 1000000007) + ")\n";
+    return s.empty() ? "  (empty)\n" : s;
+}
+
+/// Empty when the snapshots are equal, else what changed (names only, never contents).
+inline std::string snapshotDifference(const std::map<std::string, std::string>& before,
+                                      const std::map<std::string, std::string>& after) {
+    std::string s;
+    for (const auto& [name, content] : before) {
+        const auto it = after.find(name);
+        if (it == after.end())
+            s += "  removed: " + name + "\n";
+        else if (it->second != content)
+            s += "  changed: " + name + " (" + std::to_string(content.size()) + " -> " +
+                 std::to_string(it->second.size()) + " bytes)\n";
+    }
+    for (const auto& [name, content] : after)
+        if (!before.count(name)) s += "  added: " + name + " (" + std::to_string(content.size()) + " bytes)\n";
+    return s;
+}
+
+struct RunResult {
+    int exitStatus = -1;  ///< the child's exit status, or -1 when it died of a signal
+    int signal = 0;       ///< the signal that killed it, 0 if it exited
+    bool timedOut = false;
+    double seconds = 0;
+    std::string out, err;
+
+    std::string describe() const {
+        std::ostringstream s;
+        if (timedOut) s << "timed out; ";
+        if (signal) s << "killed by signal " << signal << "; ";
+        s << "exit status " << exitStatus << " after " << seconds << " s\n--- stderr:\n" << err << "--- stdout:\n" << out;
+        return s.str();
+    }
+};
+
+/// A running dirclust process: start it, optionally signal it, then wait.
+class CliProcess {
+public:
+    explicit CliProcess(const std::vector<std::string>& args, const fs::path& captureDir = {}) {
+        m_capture = captureDir.empty() ? fs::temp_directory_path() : captureDir;
+        const std::string stem = "dirclust_run_" + std::to_string(::getpid()) + "_" + std::to_string(counter()++);
+        m_outPath = m_capture / (stem + ".out");
+        m_errPath = m_capture / (stem + ".err");
+        std::vector<std::string> argvStrings{DIRCLUST_CLI};
+        argvStrings.insert(argvStrings.end(), args.begin(), args.end());
+        std::vector<char*> argv;
+        for (std::string& a : argvStrings) argv.push_back(a.data());
+        argv.push_back(nullptr);
+        m_start = std::chrono::steady_clock::now();
+        m_pid = ::fork();
+        if (m_pid < 0) throw std::runtime_error("fork failed");
+        if (m_pid == 0) {
+            // Child: default signal dispositions and mask, so SIGINT/SIGTERM reach dirclust
+            // even when the test runner was started with them ignored or blocked.
+            sigset_t none;
+            sigemptyset(&none);
+            sigprocmask(SIG_SETMASK, &none, nullptr);
+            ::signal(SIGINT, SIG_DFL);
+            ::signal(SIGTERM, SIG_DFL);
+            const int out = ::open(m_outPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+            const int err = ::open(m_errPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+            const int in = ::open("/dev/null", O_RDONLY);
+            if (out < 0 || err < 0 || in < 0) _exit(126);
+            ::dup2(in, 0);
+            ::dup2(out, 1);
+            ::dup2(err, 2);
+            ::execv(argv[0], argv.data());
+            _exit(127);
+        }
+    }
+    ~CliProcess() {
+        if (m_pid > 0 && !m_reaped) {
+            ::kill(m_pid, SIGKILL);
+            int status = 0;
+            ::waitpid(m_pid, &status, 0);
+        }
+        std::error_code ec;
+        fs::remove(m_outPath, ec);
+        fs::remove(m_errPath, ec);
+    }
+    CliProcess(const CliProcess&) = delete;
+    CliProcess& operator=(const CliProcess&) = delete;
+
+    void sendSignal(int sig) const { ::kill(m_pid, sig); }
+
+    /// True while the child has not exited (does not reap it).
+    bool running() const {
+        siginfo_t info{};
+        return ::waitid(P_PID, pid_t(m_pid), &info, WEXITED | WNOHANG | WNOWAIT) == 0 && info.si_pid == 0;
+    }
+
+    /// Waits up to `timeoutSeconds`; a child still running then is killed (timedOut).
+    RunResult wait(double timeoutSeconds) {
+        RunResult r;
+        int status = 0;
+        const auto deadline = m_start + std::chrono::duration<double>(timeoutSeconds);
+        while (true) {
+            const pid_t done = ::waitpid(m_pid, &status, WNOHANG);
+            if (done == m_pid) break;
+            if (std::chrono::steady_clock::now() > deadline) {
+                r.timedOut = true;
+                ::kill(m_pid, SIGKILL);
+                ::waitpid(m_pid, &status, 0);
+                break;
+            }
+            std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        }
+        m_reaped = true;
+        r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - m_start).count();
+        if (WIFEXITED(status)) r.exitStatus = WEXITSTATUS(status);
+        if (WIFSIGNALED(status)) r.signal = WTERMSIG(status);
+        r.out = readFile(m_outPath);
+        r.err = readFile(m_errPath);
+        return r;
+    }
+
+private:
+    static int& counter() {
+        static int c = 0;
+        return c;
+    }
+    pid_t m_pid = -1;
+    bool m_reaped = false;
+    fs::path m_capture, m_outPath, m_errPath;
+    std::chrono::steady_clock::time_point m_start;
+};
+
+/// Runs dirclust with `args` to completion (killed after `timeoutSeconds`).
+inline RunResult runCli(const std::vector<std::string>& args, double timeoutSeconds = 120) {
+    CliProcess p(args);
+    return p.wait(timeoutSeconds);
+}
+
+}  // namespace dirclust::clitest
