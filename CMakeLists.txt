@@ -64,3 +64,8 @@ if(DIRCLUST_BUILD_BENCH)
   find_package(benchmark CONFIG REQUIRED)
   add_subdirectory(bench)
 endif()
+
+option(DIRCLUST_FUZZ "Build the libFuzzer targets in fuzz/ (needs clang)" OFF)
+if(DIRCLUST_FUZZ)
+  add_subdirectory(fuzz)
+endif()
