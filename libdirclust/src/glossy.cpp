@@ -24,25 +24,10 @@ constexpr double kImpulseDropTolerance = 1e-11;
 
 // Gauss–Legendre nodes and weights on [0, 1], exact for polynomials of degree <= 2n−1.
 void gaussLegendreUnit(int n, std::vector<double>& x, std::vector<double>& w) {
-    x.assign(size_t(n), 0.0);
-    w.assign(size_t(n), 0.0);
-    for (int i = 0; i < n; ++i) {
-        double r = std::cos(kPi * (i + 0.75) / (n + 0.5));
-        double dp = 1;
-        for (int it = 0; it < 100; ++it) {
-            double p0 = 1, p1 = r;
-            for (int k = 2; k <= n; ++k) {
-                const double p2 = ((2 * k - 1) * r * p1 - (k - 1) * p0) / k;
-                p0 = p1;
-                p1 = p2;
-            }
-            dp = n * (r * p1 - p0) / (r * r - 1);
-            const double dr = p1 / dp;
-            r -= dr;
-            if (std::abs(dr) < 1e-16) break;
-        }
-        x[size_t(i)] = 0.5 * (1 + r);
-        w[size_t(i)] = 1 / ((1 - r * r) * dp * dp);  // half of the [−1,1] weight 2/((1−r²)p'²)
+    gaussLegendre(n, x, w);
+    for (size_t i = 0; i < x.size(); ++i) {
+        x[i] = 0.5 * (1 + x[i]);
+        w[i] *= 0.5;
     }
 }
 

@@ -109,12 +109,10 @@ double shEvalSum(int order, const double* coeffs, const Vec3& w) {
     return s;
 }
 
-ShQuadrature::ShQuadrature(int degree) {
-    DC_CHECK(degree >= 0);
-    // Gauss–Legendre with n nodes is exact to degree 2n−1 in cos θ; φ with 2n nodes is exact
-    // for trigonometric degree < 2n; together exact for spherical polynomials of degree <= 2n−1.
-    const int n = degree / 2 + 1;
-    std::vector<double> x(static_cast<size_t>(n)), wgt(static_cast<size_t>(n));
+void gaussLegendre(int n, std::vector<double>& x, std::vector<double>& w) {
+    DC_CHECK(n >= 1);
+    x.assign(size_t(n), 0.0);
+    w.assign(size_t(n), 0.0);
     for (int i = 0; i < n; ++i) {
         // Newton iteration on P_n from the Chebyshev-like initial guess.
         double r = std::cos(kPi * (i + 0.75) / (n + 0.5));
@@ -132,8 +130,17 @@ ShQuadrature::ShQuadrature(int degree) {
             if (std::abs(dr) < 1e-15) break;
         }
         x[size_t(i)] = r;
-        wgt[size_t(i)] = 2 / ((1 - r * r) * dp * dp);
+        w[size_t(i)] = 2 / ((1 - r * r) * dp * dp);
     }
+}
+
+ShQuadrature::ShQuadrature(int degree) {
+    DC_CHECK(degree >= 0);
+    // Gauss–Legendre with n nodes is exact to degree 2n−1 in cos θ; φ with 2n nodes is exact
+    // for trigonometric degree < 2n; together exact for spherical polynomials of degree <= 2n−1.
+    const int n = degree / 2 + 1;
+    std::vector<double> x, wgt;
+    gaussLegendre(n, x, wgt);
     const int nPhi = 2 * n;
     for (int i = 0; i < n; ++i) {
         const double z = x[size_t(i)];

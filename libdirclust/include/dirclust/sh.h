@@ -42,6 +42,10 @@ void shAddTangentSphere(int order, const Vec3& n, double scale, double* out,
 /// Evaluates f(w) = Σ coeffs_i Y_i(w).
 double shEvalSum(int order, const double* coeffs, const Vec3& w);
 
+/// Gauss–Legendre nodes and weights on [−1, 1] (n >= 1): exact for polynomials of degree
+/// <= 2n − 1. Newton iteration on P_n to 1e-15.
+void gaussLegendre(int n, std::vector<double>& x, std::vector<double>& w);
+
 /// A product quadrature on the sphere (Gauss–Legendre in cos θ × uniform in φ) that
 /// integrates every polynomial of degree <= 2·order + extra exactly. Nodes are unit
 /// vectors; weights sum to 4π.
