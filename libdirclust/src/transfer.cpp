@@ -255,13 +255,18 @@ void Impl::evaluateLink(Link& link) const {
     // fraction then weighs surfaces as P_r(−ω) does, so the power the link delivers,
     // E⊥·V·P_r(−ω), counts surfaces hidden inside the receiver once, and surfaces facing
     // away do not shadow the rest.
+    // The object a sample lies on, for the ray mask (a subdivision object's coarse elements
+    // lie inside its limit surface and must not be shadowed by it).
+    uint32_t sampleObject = kNone;
     auto sampleReceiver = [&](double u1, double u2, double u3) {
+        sampleObject = kNone;
         if (refKind(r) != NodeKind::Cluster) return samplePoint(r, u1, u2, u3);
         uint32_t root = sampledRoot(r, u3);
         for (int attempt = 0; attempt < 16; ++attempt) {
             if (rng.uniform() < std::max(0.0, -dot(elements[root].normal, dir))) break;
             root = sampledRoot(r, rng.uniform());
         }
+        sampleObject = elements[root].object;
         return samplePoint(makeRef(NodeKind::Element, root), u1, u2, 0);
     };
     uint32_t mask = 0xFFFFFFFFu;
@@ -288,7 +293,16 @@ void Impl::evaluateLink(Link& link) const {
             const double ju = ((k % strata) + rng.uniform()) / strata;
             const double jv = (((k / strata) % strata) + rng.uniform()) / strata;
             const Vec3 x = sampleReceiver(su, sv, (k + rng.uniform()) / n);
-            const Vec3 y = samplePoint(s, ju, jv, rng.uniform());
+            uint32_t segmentMask = mask;
+            if (sampleObject != kNone) segmentMask &= Visibility::maskExcluding(scene, sampleObject);
+            Vec3 y;
+            if (refKind(s) == NodeKind::Cluster) {
+                const uint32_t root = sampledRoot(s, rng.uniform());
+                segmentMask &= Visibility::maskExcluding(scene, elements[root].object);
+                y = samplePoint(makeRef(NodeKind::Element, root), ju, jv, 0);
+            } else {
+                y = samplePoint(s, ju, jv, rng.uniform());
+            }
             if (exact) {
                 const Element& es = elements[refIndex(s)];
                 const Element& er = elements[refIndex(r)];
@@ -325,7 +339,7 @@ void Impl::evaluateLink(Link& link) const {
                 t0 = std::max(t0, segmentExit(y, x - y, c.lo, c.hi));
             }
             seg.tNear = float(t0);
-            seg.mask = mask;
+            seg.mask = segmentMask;
             seg.tFar = float(std::max(t0, t1));
         }
         uint8_t blocked[64];
