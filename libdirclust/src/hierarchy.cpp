@@ -133,13 +133,6 @@ void Impl::buildElements() {
             }
         }
     }
-    // Explicit hierarchies: the area, normal and centre of a coarse face come from its
-    // finest descendants, so curved subdivision surfaces keep their true area.
-    for (uint32_t r : roots) {
-        const Object& object = scene.objects[elements[r].object];
-        if (object.levels.empty()) continue;
-        (void)object;
-    }
     totalArea = 0;
     Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
     for (uint32_t r : roots) {

@@ -109,7 +109,6 @@ struct Impl {
     std::vector<std::unique_ptr<ShQuadrature>> glossyQuadrature;  ///< per order
     void updateClampScale(uint32_t slot);
     std::vector<std::unique_ptr<ShFrame>> frames;
-    std::vector<std::pair<Vec3, uint32_t>> frameOfRoot;  ///< unused placeholder for explicit normals
     int maxGlossyOrder = 0;
     /// Per-cluster order and offset of the intensity distribution: clusters with glossy
     /// content carry the order of that content, the others clusterOrder (DESIGN 2.10).
