@@ -56,7 +56,9 @@ std::vector<fs::path> sortedFiles(const fs::path& dir) {
 /// Feeds one file in a child process, so that a crash or a hang (inputs saved from unfixed
 /// findings) fails this file's check instead of taking the whole test binary down or
 /// stalling it: the child exits 0 when the input was read or refused with dirclust::Error.
-void expectReadOrRefused(Feed feed, const fs::path& file, double timeoutSeconds = 10) {
+// A hang never ends; 60 s leaves room for OpenMesh's slow path on some malformed OFF
+// files (about 3 s on an idle 2-core machine for fuzz_mesh-4) under a loaded ctest -j2.
+void expectReadOrRefused(Feed feed, const fs::path& file, double timeoutSeconds = 60) {
     const std::vector<uint8_t> bytes = readBytes(file);
     (void)scratchDir();  // created (and later removed) by this process, not by the child
     std::fflush(nullptr);
