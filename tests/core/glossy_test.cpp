@@ -62,26 +62,12 @@ Vec3 arriving(const Vec3& n, const Vec3& t, double thetaDeg) {
     return -normalize(n * std::cos(a) + t * std::sin(a));
 }
 
-// Gauss–Legendre on [lo, hi].
+// Gauss–Legendre on [lo, hi] (sh.h's nodes on [−1, 1], mapped).
 void gaussLegendre(int n, double lo, double hi, std::vector<double>& x, std::vector<double>& w) {
-    x.resize(size_t(n));
-    w.resize(size_t(n));
-    for (int i = 0; i < n; ++i) {
-        double r = std::cos(kPi * (i + 0.75) / (n + 0.5)), dp = 1;
-        for (int it = 0; it < 100; ++it) {
-            double p0 = 1, p1 = r;
-            for (int k = 2; k <= n; ++k) {
-                const double p2 = ((2 * k - 1) * r * p1 - (k - 1) * p0) / k;
-                p0 = p1;
-                p1 = p2;
-            }
-            dp = n * (r * p1 - p0) / (r * r - 1);
-            const double dr = p1 / dp;
-            r -= dr;
-            if (std::abs(dr) < 1e-16) break;
-        }
-        x[size_t(i)] = lo + (hi - lo) * 0.5 * (1 + r);
-        w[size_t(i)] = (hi - lo) / ((1 - r * r) * dp * dp);
+    dirclust::gaussLegendre(n, x, w);
+    for (size_t i = 0; i < x.size(); ++i) {
+        x[i] = lo + (hi - lo) * 0.5 * (1 + x[i]);
+        w[i] *= 0.5 * (hi - lo);
     }
 }
 

@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include "dirclust/sh.h"
+
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -98,26 +100,12 @@ double coaxialDisksF(double r1, double r2, double h) {
     return 0.5 * (X - std::sqrt(X * X - 4 * (R2 / R1) * (R2 / R1)));
 }
 
-// Gauss–Legendre nodes and weights on [0,1].
-void gaussLegendre(int n, std::vector<double>& x, std::vector<double>& w) {
-    x.resize(size_t(n));
-    w.resize(size_t(n));
-    for (int i = 0; i < n; ++i) {
-        double r = std::cos(kPi * (i + 0.75) / (n + 0.5)), dp = 1;
-        for (int it = 0; it < 100; ++it) {
-            double p0 = 1, p1 = r;
-            for (int k = 2; k <= n; ++k) {
-                const double p2 = ((2 * k - 1) * r * p1 - (k - 1) * p0) / k;
-                p0 = p1;
-                p1 = p2;
-            }
-            dp = n * (r * p1 - p0) / (r * r - 1);
-            const double step = p1 / dp;
-            r -= step;
-            if (std::abs(step) < 1e-15) break;
-        }
-        x[size_t(i)] = 0.5 * (1 - r);
-        w[size_t(i)] = 1 / ((1 - r * r) * dp * dp);
+// Gauss–Legendre nodes and weights on [0,1] (sh.h's nodes on [−1, 1], mapped).
+void gaussLegendreUnit(int n, std::vector<double>& x, std::vector<double>& w) {
+    dirclust::gaussLegendre(n, x, w);
+    for (size_t i = 0; i < x.size(); ++i) {
+        x[i] = 0.5 * (1 + x[i]);
+        w[i] *= 0.5;
     }
 }
 
@@ -127,7 +115,7 @@ void gaussLegendre(int n, std::vector<double>& x, std::vector<double>& w) {
 // accurate to about 1e-12.
 double contourFormFactor(const std::vector<Vec3>& p1, const std::vector<Vec3>& p2) {
     std::vector<double> x, w;
-    gaussLegendre(16, x, w);
+    gaussLegendreUnit(16, x, w);
     double sum = 0;
     for (size_t i = 0; i < p1.size(); ++i) {
         const Vec3 a0 = p1[i], a1 = p1[(i + 1) % p1.size()];
