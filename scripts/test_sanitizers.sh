@@ -3,8 +3,8 @@
 # in build-asan/ and runs the fast subset of the tests under it (issue 7, item 5).
 #
 #   scripts/test_sanitizers.sh           # the fast subset (about a minute of tests)
-#   scripts/test_sanitizers.sh --all     # the whole suite (slow under ASan)
-#   JOBS=1 scripts/test_sanitizers.sh    # build parallelism (default: 2)
+#   scripts/test_sanitizers.sh --all     # the whole suite (about 150 s on 2 cores)
+#   JOBS=1 scripts/test_sanitizers.sh    # build and test parallelism (default: 2)
 #
 # Embree, TBB, OpenMesh, OpenSubdiv, OpenEXR and OCIO are the system's uninstrumented
 # libraries: ASan still checks every access our code makes to memory they own, but not the
@@ -25,13 +25,14 @@ export ASAN_OPTIONS="detect_leaks=1:exitcode=86:abort_on_error=0:strict_string_c
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:exitcode=86"
 export LSAN_OPTIONS="suppressions=$PWD/tests/sanitizers/lsan.supp:print_suppressions=0"
 
-# The fast subset: input readers, the bad-input matrix through the CLI, fuzz regressions,
-# and the core math (SH, BRDFs, form factors, lights), which together exercise every
-# parser and the small solves. Slow under ASan and left to --all: full solves (Solver*,
-# Determinism, Interrupt), the Monte Carlo reference, exporters' end-to-end renders.
-FAST='^(SceneJson|MeshIo|Subdivision|SubdivisionErrors|UsdReader|UsdReaderErrors|UsdRoundTrip|UsdInScene|FuzzRegression|BadInput|BadInput/BadFlags|Sh|ShRotation|Brdf|FormFactor|Light|FacesCsv)\.'
+# The fast subset, about 60 s on 2 cores (the whole suite: about 150 s, 290 tests): the input
+# readers, the bad-input matrix through the CLI, the fuzz regressions, the core math and the
+# small solves (SH, BRDFs, form factors, lights, Solver, energy), solution files and compare.
+# Left to --all: validate (POV-Ray, Chromium), the Monte Carlo reference, stability sweeps,
+# furnaces, determinism and interrupt runs, convert, exporters' renders.
+FAST='^(SceneJson|MeshIo|Subdivision|SubdivisionErrors|UsdReader|UsdReaderErrors|UsdRoundTrip|UsdInScene|FuzzRegression|BadInput|BadInput/BadFlags|Sh|Brdf|FormFactor|Light|FacesCsv|Solver|EnergyTest|SolutionIo|Compare)\.'
 if [ "${1:-}" = "--all" ]; then
-  ctest --test-dir "$BUILD_DIR" --output-on-failure
+  ctest --test-dir "$BUILD_DIR" --output-on-failure -j"$JOBS"
 else
-  ctest --test-dir "$BUILD_DIR" --output-on-failure -R "$FAST"
+  ctest --test-dir "$BUILD_DIR" --output-on-failure -j"$JOBS" -R "$FAST"
 fi

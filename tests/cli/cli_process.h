@@ -172,6 +172,20 @@ public:
 
     void sendSignal(int sig) const { ::kill(m_pid, sig); }
 
+    /// Waits until the child's stderr so far contains `needle` (true), or until it exits or
+    /// `timeoutSeconds` pass (false). For signalling a child only once it has reached a stage:
+    /// a signal that comes before main() installs its handlers just kills the process (a
+    /// sanitizer build takes a few hundred milliseconds to get there).
+    bool waitForStderr(const std::string& needle, double timeoutSeconds) const {
+        const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeoutSeconds);
+        while (std::chrono::steady_clock::now() < deadline) {
+            if (readFile(m_errPath).find(needle) != std::string::npos) return true;
+            if (!running()) return false;
+            std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        }
+        return false;
+    }
+
     /// True while the child has not exited (does not reap it).
     bool running() const {
         siginfo_t info{};

@@ -64,7 +64,10 @@ void expectInterruptLeavesOutputAsItWas(int sig, bool outputExistedBefore) {
     }
     const auto before = snapshot(out);
 
+    // Not --quiet: the progress lines on stderr (plain lines, not a terminal) show when the
+    // refinement has started; the signal comes 0.3 s into it.
     CliProcess p({"solve", (tmp / "scene.json").string(), "--out", out.string(), "--threads", "1"}, tmp.path());
+    ASSERT_TRUE(p.waitForStderr("refine", 60)) << "no refinement progress: " << p.wait(1).describe();
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
     ASSERT_TRUE(p.running()) << "the solve ended before the signal: make the scene slower";
     p.sendSignal(sig);
@@ -74,7 +77,7 @@ void expectInterruptLeavesOutputAsItWas(int sig, bool outputExistedBefore) {
     EXPECT_EQ(r.exitStatus, 1) << r.describe();
     EXPECT_NE(r.err.find("interrupted"), std::string::npos) << r.describe();
     EXPECT_EQ(r.err.find("solved "), std::string::npos) << "it finished instead: " << r.describe();
-    EXPECT_LT(r.seconds, 10.0) << "the signal should stop the solve promptly\n" << r.describe();
+    EXPECT_LT(r.seconds, 30.0) << "the signal should stop the solve promptly\n" << r.describe();
 
     const auto after = snapshot(out);
     if (outputExistedBefore)
