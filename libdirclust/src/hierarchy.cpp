@@ -274,12 +274,37 @@ double Impl::areaOf(NodeRef r) const {
     return 0;
 }
 
+void Impl::buildRootGuide() {
+    // Guide table (cutpoint method): bucket b of [0, total area) starts at the first root
+    // whose prefix interval reaches b·total/G. A lookup then walks a few entries instead of
+    // a binary search over the whole cluster (sampledRoot was 12% of a `cubes` solve).
+    const size_t count = rootOrder.size();
+    rootGuide.assign(count + 1, 0);
+    const double total = rootAreaPrefix.empty() ? 0 : rootAreaPrefix.back();
+    if (count == 0 || !(total > 0)) return;
+    size_t k = 0;
+    for (size_t b = 0; b <= count; ++b) {
+        const double t = total * double(b) / double(count);
+        while (k + 1 < count && rootAreaPrefix[k + 1] <= t) ++k;
+        rootGuide[b] = uint32_t(k);
+    }
+}
+
 uint32_t Impl::sampledRoot(NodeRef r, double u) const {
     const Cluster& c = clusters[refIndex(r)];
     const double a0 = rootAreaPrefix[c.rootBegin], a1 = rootAreaPrefix[c.rootEnd];
     const double target = a0 + u * (a1 - a0);
-    auto it = std::upper_bound(rootAreaPrefix.begin() + c.rootBegin + 1, rootAreaPrefix.begin() + c.rootEnd + 1, target);
-    size_t k = size_t(it - rootAreaPrefix.begin()) - 1;
+    // The first root k with prefix[k+1] > target (as upper_bound would find), clamped to the
+    // cluster's range. The guide gives a start at or before it; the walk back guards rounding.
+    const size_t count = rootOrder.size();
+    const double total = rootAreaPrefix[count];
+    size_t k = 0;
+    if (total > 0) {
+        const double b = std::floor(target / total * double(count));
+        k = rootGuide[size_t(std::clamp(b, 0.0, double(count)))];
+    }
+    while (k > 0 && rootAreaPrefix[k] > target) --k;
+    while (k + 1 < count && rootAreaPrefix[k + 1] <= target) ++k;
     k = std::min<size_t>(std::max<size_t>(k, c.rootBegin), c.rootEnd - 1);
     return rootOrder[k];
 }
@@ -387,6 +412,7 @@ void Impl::buildClusters() {
     rootAreaPrefix.assign(rootOrder.size() + 1, 0.0);
     for (size_t i = 0; i < rootOrder.size(); ++i)
         rootAreaPrefix[i + 1] = rootAreaPrefix[i] + elements[rootOrder[i]].area;
+    buildRootGuide();
 
     clusterOrder = options.clustering == Clustering::Directional ? options.shOrder : 0;
     const size_t n = size_t(shCount(clusterOrder));

@@ -35,6 +35,54 @@ void Impl::initialLinks() {
     for (uint32_t li = 0; li < lights.size(); ++li) add(makeRef(NodeKind::Light, li), makeRef(NodeKind::Cluster, 0));
 }
 
+/// Whether a link's transfer is too large, or its ends too close for a point-to-point
+/// estimate (paper 3.2). Reads only the link and the hierarchy: safe to call in parallel.
+bool Impl::needsRefinement(const Link& l, double threshold) const {
+    const NodeRef s = l.source, r = l.receiver;
+    const Vec3 w{l.direction[0], l.direction[1], l.direction[2]};
+    const double rho = rhoMax(r);
+    double estimate = 0;
+    if (l.kind == LinkKind::Exact) {
+        const Element& es = elements[refIndex(s)];
+        const Element& er = elements[refIndex(r)];
+        estimate = es.radiosity.maxComponent() * l.transfer * er.area * rho;
+    } else {
+        estimate = intensity(s, w, false).maxComponent() * l.transfer * projectedArea(r, -w) * rho;
+    }
+    bool refine = estimate > threshold;
+    if (!refine && refKind(s) == NodeKind::Light && canSubdivide(r)) {
+        // A narrow spot can miss every sample point of a large receiver that its cone
+        // still crosses: bound the transfer by the peak intensity at the nearest
+        // distance when the cone meets the receiver's bounding sphere.
+        const Light& light = lights[refIndex(s)];
+        const Vec3 toR = centerOf(r) - light.position;
+        const double d = length(toR), rr = radiusOf(r);
+        bool inCone = true;
+        if (light.type == LightType::Spot && d > rr) {
+            const double angle = std::acos(std::clamp(dot(light.direction, toR / d), -1.0, 1.0));
+            inCone = angle - std::asin(std::min(1.0, rr / d)) < light.coneDeg * kPi / 180;
+        }
+        if (inCone) {
+            const double dmin = std::max(d - rr, 1e-3 * rr);
+            const double bound = intensityBound(s).maxComponent() * areaOf(r) * rho / (dmin * dmin);
+            refine = bound > threshold;
+        }
+    }
+    if (!refine && (refKind(s) == NodeKind::Cluster || refKind(r) == NodeKind::Cluster)) {
+        // Too close for a point-to-point estimate: refine if the bound on the transfer
+        // (maximum intensity, minimum distance, whole projected area) is significant.
+        const double d = length(centerOf(r) - centerOf(s));
+        const double rs = radiusOf(s), rr = radiusOf(r);
+        if (d < options.closeness * (rs + rr)) {
+            const double dmin = std::max(0.0, d - rs - rr);
+            const double gmax = 1.0 / (dmin * dmin + areaOf(s) * kInvPi);
+            const double bound = intensityBound(s).maxComponent() * gmax * areaOf(r) * rho;
+            refine = bound > threshold;
+        }
+    }
+    return refine;
+}
+
 bool Impl::refinePass(double epsilon, double deadline) {
     const double threshold = epsilon * std::max(emittedPower, 1e-300);
     std::vector<Link> wave;
@@ -51,8 +99,16 @@ bool Impl::refinePass(double epsilon, double deadline) {
                 if (!l.evaluated && l.source != l.receiver) evaluateLink(l);
             }
         });
+        // The refinement oracle of every link, in parallel; the splits, which create
+        // elements and links, then follow in wave order.
+        std::vector<uint8_t> wantsRefinement(wave.size(), 0);
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, wave.size(), 256), [&](const tbb::blocked_range<size_t>& range) {
+            for (size_t i = range.begin(); i != range.end(); ++i)
+                if (wave[i].source != wave[i].receiver) wantsRefinement[i] = needsRefinement(wave[i], threshold);
+        });
         std::vector<Link> next;
-        for (Link& l : wave) {
+        for (size_t i = 0; i < wave.size(); ++i) {
+            Link& l = wave[i];
             const NodeRef s = l.source, r = l.receiver;
             if (s == r) {
                 // A cluster's self-link is always refined into links between its children.
@@ -74,47 +130,7 @@ bool Impl::refinePass(double epsilon, double deadline) {
                 kept.push_back(l);
                 continue;
             }
-            const Vec3 w{l.direction[0], l.direction[1], l.direction[2]};
-            const double rho = rhoMax(r);
-            double estimate = 0;
-            if (l.kind == LinkKind::Exact) {
-                const Element& es = elements[refIndex(s)];
-                const Element& er = elements[refIndex(r)];
-                estimate = es.radiosity.maxComponent() * l.transfer * er.area * rho;
-            } else {
-                estimate = intensity(s, w, false).maxComponent() * l.transfer * projectedArea(r, -w) * rho;
-            }
-            bool refine = estimate > threshold;
-            if (!refine && refKind(s) == NodeKind::Light && canSubdivide(r)) {
-                // A narrow spot can miss every sample point of a large receiver that its cone
-                // still crosses: bound the transfer by the peak intensity at the nearest
-                // distance when the cone meets the receiver's bounding sphere.
-                const Light& light = lights[refIndex(s)];
-                const Vec3 toR = centerOf(r) - light.position;
-                const double d = length(toR), rr = radiusOf(r);
-                bool inCone = true;
-                if (light.type == LightType::Spot && d > rr) {
-                    const double angle = std::acos(std::clamp(dot(light.direction, toR / d), -1.0, 1.0));
-                    inCone = angle - std::asin(std::min(1.0, rr / d)) < light.coneDeg * kPi / 180;
-                }
-                if (inCone) {
-                    const double dmin = std::max(d - rr, 1e-3 * rr);
-                    const double bound = intensityBound(s).maxComponent() * areaOf(r) * rho / (dmin * dmin);
-                    refine = bound > threshold;
-                }
-            }
-            if (!refine && (refKind(s) == NodeKind::Cluster || refKind(r) == NodeKind::Cluster)) {
-                // Too close for a point-to-point estimate: refine if the bound on the transfer
-                // (maximum intensity, minimum distance, whole projected area) is significant.
-                const double d = length(centerOf(r) - centerOf(s));
-                const double rs = radiusOf(s), rr = radiusOf(r);
-                if (d < options.closeness * (rs + rr)) {
-                    const double dmin = std::max(0.0, d - rs - rr);
-                    const double gmax = 1.0 / (dmin * dmin + areaOf(s) * kInvPi);
-                    const double bound = intensityBound(s).maxComponent() * gmax * areaOf(r) * rho;
-                    refine = bound > threshold;
-                }
-            }
+            const bool refine = wantsRefinement[i];
             if (!refine) {
                 kept.push_back(l);
                 continue;

@@ -89,6 +89,18 @@ bool seesClosedEnvironment(const Impl& impl, const Element& e, int probes, uint6
     Vec3 t, b;
     orthonormalBasis(e.normal, t, b);
     const int side = std::max(1, int(std::sqrt(double(probes))));
+    // Probes go 16 at a time through occlusion queries (any hit ends a probe, and one escape
+    // settles the answer): cheaper than closest-hit rays one by one, with the same answers.
+    Segment batch[16];
+    uint8_t hit[16];
+    int filled = 0;
+    auto flush = [&] {
+        impl.visibility->occluded(batch, size_t(filled), hit);
+        for (int j = 0; j < filled; ++j)
+            if (!hit[j]) return false;
+        filled = 0;
+        return true;
+    };
     for (int k = 0; k < probes; ++k) {
         const double u1 = ((k % side) + uniform()) / side, u2 = (((k / side) % side) + uniform()) / side;
         Vec3 p;
@@ -103,9 +115,14 @@ bool seesClosedEnvironment(const Impl& impl, const Element& e, int probes, uint6
         const double r = std::sqrt(u1), phi = 2 * kPi * u2;
         const Vec3 d = t * (r * std::cos(phi)) + b * (r * std::sin(phi)) + e.normal * std::sqrt(std::max(0.0, 1 - u1));
         const Vec3 origin = p + e.normal * (1e-6 * impl.sceneDiagonal);
-        if (!impl.visibility->intersect(origin, d, 1e30, nullptr)) return false;
+        Segment& seg = batch[filled++];
+        seg.origin = origin;
+        seg.direction = d;
+        seg.tNear = 0;
+        seg.tFar = 1e30f;
+        if (filled == 16 && !flush()) return false;
     }
-    return true;
+    return filled == 0 || flush();
 }
 
 }  // namespace

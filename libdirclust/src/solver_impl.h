@@ -77,6 +77,7 @@ struct Impl {
     std::vector<uint32_t> roots;      ///< root element indices in object/face order
     std::vector<uint32_t> rootOrder;  ///< root element indices in cluster-tree order
     std::vector<double> rootAreaPrefix;  ///< prefix sums of area over rootOrder
+    std::vector<uint32_t> rootGuide;     ///< guide table into rootAreaPrefix (sampledRoot)
     std::vector<Cluster> clusters;
     std::vector<NodeRef> clusterChildren;
     std::vector<Light> lights;
@@ -155,6 +156,7 @@ struct Impl {
     double areaOf(NodeRef r) const;
     Vec3 samplePoint(NodeRef r, double u1, double u2, double u3) const;
     uint32_t sampledRoot(NodeRef cluster, double u) const;  ///< area-weighted root in a cluster
+    void buildRootGuide();
     void collectLeaves();
 
     // transfer.cpp
@@ -168,11 +170,16 @@ struct Impl {
     // refine.cpp
     void initialLinks();
     bool refinePass(double epsilon, double deadline);
+    bool needsRefinement(const Link& link, double threshold) const;
 
     // gather.cpp
     void sortLinks();
     void gather(bool unit);
     void pushPull(bool unit);
+    /// Irradiance pushed to a surface of normal `nrm` below `leafCluster` by the links of the
+    /// clusters above it (immediate push); with gorder >= 0 also its incident D (glossy).
+    void pushFromClusters(uint32_t leafCluster, const Vec3& nrm, Rgb& surface, Rgb& light, int gorder, double* gs,
+                          double* gl, double* y) const;
     void pullElements();
     void pullClusters(bool unit);
     void computeClosure();

@@ -257,14 +257,39 @@ void Impl::evaluateLink(Link& link) const {
     // away do not shadow the rest.
     // The object a sample lies on, for the ray mask (a subdivision object's coarse elements
     // lie inside its limit surface and must not be shadowed by it).
+    // In a small receiver cluster the distribution is tabulated once per link (a CDF over its
+    // roots) and sampled with the stratified u3; in a large one, by rejection.
+    constexpr uint32_t kTabulated = 32;
+    double cdf[kTabulated];
+    uint32_t tabulated = 0;
+    if (refKind(r) == NodeKind::Cluster) {
+        const Cluster& c = clusters[refIndex(r)];
+        if (c.rootEnd - c.rootBegin <= kTabulated) {
+            double acc = 0;
+            for (uint32_t k = c.rootBegin; k < c.rootEnd; ++k) {
+                const Element& e = elements[rootOrder[k]];
+                acc += e.area * std::max(0.0, -dot(e.normal, dir));
+                cdf[k - c.rootBegin] = acc;
+            }
+            if (acc > 0) tabulated = c.rootEnd - c.rootBegin;
+        }
+    }
     uint32_t sampleObject = kNone;
     auto sampleReceiver = [&](double u1, double u2, double u3) {
         sampleObject = kNone;
         if (refKind(r) != NodeKind::Cluster) return samplePoint(r, u1, u2, u3);
-        uint32_t root = sampledRoot(r, u3);
-        for (int attempt = 0; attempt < 16; ++attempt) {
-            if (rng.uniform() < std::max(0.0, -dot(elements[root].normal, dir))) break;
-            root = sampledRoot(r, rng.uniform());
+        uint32_t root;
+        if (tabulated > 0) {
+            const double target = u3 * cdf[tabulated - 1];
+            uint32_t k = 0;
+            while (k + 1 < tabulated && cdf[k] <= target) ++k;
+            root = rootOrder[clusters[refIndex(r)].rootBegin + k];
+        } else {
+            root = sampledRoot(r, u3);
+            for (int attempt = 0; attempt < 16; ++attempt) {
+                if (rng.uniform() < std::max(0.0, -dot(elements[root].normal, dir))) break;
+                root = sampledRoot(r, rng.uniform());
+            }
         }
         sampleObject = elements[root].object;
         return samplePoint(makeRef(NodeKind::Element, root), u1, u2, 0);
@@ -292,7 +317,7 @@ void Impl::evaluateLink(Link& link) const {
             const double sv = (((k / strata) % strata) + rng.uniform()) / strata;
             const double ju = ((k % strata) + rng.uniform()) / strata;
             const double jv = (((k / strata) % strata) + rng.uniform()) / strata;
-            const Vec3 x = sampleReceiver(su, sv, (k + rng.uniform()) / n);
+            const Vec3 x = sampleReceiver(su, sv, (k + rng.uniform()) / total);
             uint32_t segmentMask = mask;
             if (sampleObject != kNone) segmentMask &= Visibility::maskExcluding(scene, sampleObject);
             Vec3 y;
