@@ -97,15 +97,37 @@ void runSolve(const SolveArgs& a, const Globals& globals) {
     opt.threads = a.threads;
     opt.seed = a.seed;
     opt.timeBudgetSeconds = a.timeBudget;
-    opt.maxMemoryBytes = a.maxMemory > 0 ? uint64_t(a.maxMemory) : defaultMaxMemory();
+    // --max-memory bounds the whole process; the solver's own data (hierarchy, links, SH)
+    // gets what the loaded scene leaves of it.
+    const uint64_t processLimit = a.maxMemory > 0 ? uint64_t(a.maxMemory) : defaultMaxMemory();
+    // Kept back for what the estimate does not see: thread stacks and allocator slack
+    // (measured on `cubes`: ~4 MB beyond the estimate at a 30 MB limit).
+    const uint64_t inUse = currentRssBytes() + (8ull << 20);
+    const double budget = 0.95 * (double(processLimit) - double(inUse));
+    if (!(budget > 0))
+        throw Error("--max-memory: " + std::to_string(processLimit) + " bytes leaves nothing for the solver: the loaded " +
+                    "scene and the runtime already use " + std::to_string(inUse) + " bytes");
+    opt.maxMemoryBytes = uint64_t(budget);
+    // Per leaf after the solve: the Solution (~350 B), solution.bin and faces.csv buffers.
+    opt.outputBytesPerLeaf = 1024;
     opt.validate();
 
     const auto t1 = std::chrono::steady_clock::now();
     Solver solver(scene, opt);
-    solver.solve(makeProgress(globals));
+    try {
+        solver.solve(makeProgress(globals));
+    } catch (const Error& e) {
+        if (std::string(e.what()).rfind("memory limit", 0) == 0)
+            throw Error("--max-memory " + std::to_string(processLimit) + ": " + e.what());
+        throw;
+    }
     if (interrupted()) throw Cancelled();
     const double tSolver = secondsSince(t1);
     const SolverStats& st = solver.stats();
+    if (st.memoryLimited)
+        log(LogLevel::Warning, "refinement stopped at the memory limit (--max-memory " + std::to_string(processLimit) +
+                                   " bytes, " + std::to_string(opt.maxMemoryBytes) +
+                                   " for the solver): the solution is coarser than epsilon asks");
     const Solution solution = solver.solution();
 
     const auto t2 = std::chrono::steady_clock::now();
@@ -163,9 +185,16 @@ void runSolve(const SolveArgs& a, const Globals& globals) {
                          {"solver", st.bytesSolver},
                          {"sh", {{"clusters", st.bytesShClusters}, {"elements", st.bytesShElements}}},
                          {"transmittance", st.bytesTransmittance}};
+    {
+        // Per input polygon, so runs of different sizes compare (the scale sweep).
+        const double polygons = double(std::max<size_t>(1, size_t(scene.polygonCount())));
+        r["memory_bytes"]["per_polygon"] = {{"peak_rss", double(peakRssBytes()) / polygons},
+                                            {"solver", double(st.bytesSolver) / polygons}};
+    }
     r["limits"] = {{"time_budget_s", opt.timeBudgetSeconds},
                    {"time_budget_exhausted", st.budgetExhausted},
-                   {"max_memory_bytes", opt.maxMemoryBytes},
+                   {"max_memory_bytes", processLimit},
+                   {"solver_memory_budget_bytes", opt.maxMemoryBytes},
                    {"memory_limited", st.memoryLimited}};
     r["energy"] = {{"emitted", st.emitted}, {"absorbed", st.absorbed}, {"escaped", st.escaped}, {"balance_rel", st.balanceRel}};
     nlohmann::ordered_json objects = nlohmann::ordered_json::array();

@@ -21,4 +21,13 @@ inline uint64_t peakRssBytes() {
     return 0;
 }
 
+/// Current resident set size of this process (VmRSS), in bytes; 0 if unknown.
+inline uint64_t currentRssBytes() {
+    std::ifstream in("/proc/self/status");
+    std::string line;
+    while (std::getline(in, line))
+        if (line.rfind("VmRSS:", 0) == 0) return std::stoull(line.substr(6)) * 1024ull;
+    return 0;
+}
+
 }  // namespace dirclust::cli

@@ -83,6 +83,27 @@ bool Impl::needsRefinement(const Link& l, double threshold) const {
     return refine;
 }
 
+size_t Impl::bytesAfterSplit(size_t linkCount) const {
+    // What the solver holds once this split is made and the links are sorted, with the
+    // transients: a vector that must grow holds its old and its new (doubled) buffer at
+    // once; during a wave the links exist twice (the wave and kept/next); each link then
+    // gets an impulse and CSR entries; each element a leaf entry.
+    auto grown = [](size_t size, size_t capacity, size_t added, size_t bytes) {
+        if (size + added <= capacity) return capacity * bytes;
+        const size_t next = std::max(size + added, 2 * capacity);
+        return (capacity + next) * bytes;
+    };
+    const size_t glossyBytes = (glossyIncident.capacity() + glossyIncidentLight.capacity() + glossyOut.capacity()) * sizeof(double);
+    const size_t clusterBytes = clusters.capacity() * sizeof(Cluster) +
+                                (clusterProjectedArea.capacity() + clusterIntensity.capacity() + clusterStored.capacity() +
+                                 clusterStoredLight.capacity() + clusterImax.capacity() + rootAreaPrefix.capacity()) *
+                                    sizeof(double);
+    const size_t embreeBytes = visibility ? size_t(visibility->bytes()) : 0;
+    return clusterBytes + glossyBytes + embreeBytes + grown(elements.size(), elements.capacity(), 4, sizeof(Element)) +
+           elements.size() * (sizeof(uint32_t) + options.outputBytesPerLeaf) +
+           (linkCount + 4) * (2 * sizeof(Link) + sizeof(std::array<double, 3>) + 2 * sizeof(uint32_t));
+}
+
 bool Impl::refinePass(double epsilon, double deadline) {
     const double threshold = epsilon * std::max(emittedPower, 1e-300);
     std::vector<Link> wave;
@@ -125,8 +146,15 @@ bool Impl::refinePass(double epsilon, double deadline) {
                 refinedAny = true;
                 continue;
             }
-            if (stop || uint64_t(kept.size() + next.size()) >= options.maxLinks) {
-                stats.memoryLimited |= uint64_t(kept.size() + next.size()) >= options.maxLinks;
+            if (!stop && (uint64_t(kept.size() + next.size()) >= options.maxLinks ||
+                          (options.maxMemoryBytes > 0 &&
+                           bytesAfterSplit(kept.size() + next.size() + (wave.size() - i)) > options.maxMemoryBytes))) {
+                // One more split could take the hierarchy past the limit: keep every
+                // remaining link as it is (a valid, coarser solution).
+                stop = true;
+                stats.memoryLimited = true;
+            }
+            if (stop) {
                 kept.push_back(l);
                 continue;
             }

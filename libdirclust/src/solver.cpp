@@ -179,14 +179,16 @@ void Solver::solve(const ProgressCallback& progress) {
 
     const double refineDeadline = budget > 0 ? 0.6 * budget : 0;
     d.initialLinks();
+    if (opt.maxMemoryBytes > 0 && d.bytesAfterSplit(d.links.size()) > opt.maxMemoryBytes)
+        throw Error("memory limit: the unrefined hierarchy of this scene needs about " +
+                    std::to_string(d.bytesAfterSplit(d.links.size())) + " bytes, more than the " +
+                    std::to_string(opt.maxMemoryBytes) + " bytes the solver may use");
     double eps = opt.epsilon * std::max(1.0, opt.epsilonStartFactor);
     std::vector<Rgb> previous;
     int iterations = 0;
     double residual = 1, lambda = 0, iterationError = 1;
     bool stopAll = false;
     double refineTime = 0, solveTime = 0;
-    const double maxLinksByMemory = opt.maxMemoryBytes > 0 ? double(opt.maxMemoryBytes) / 200.0 : 1e300;
-    d.options.maxLinks = uint64_t(std::min<double>(double(opt.maxLinks), maxLinksByMemory));
 
     for (int pass = 0; !stopAll; ++pass) {
         const double t0 = d.elapsed();

@@ -171,6 +171,8 @@ struct Impl {
     void initialLinks();
     bool refinePass(double epsilon, double deadline);
     bool needsRefinement(const Link& link, double threshold) const;
+    /// Estimated bytes of the solver's data after one more split with `linkCount` links.
+    size_t bytesAfterSplit(size_t linkCount) const;
 
     // gather.cpp
     void sortLinks();

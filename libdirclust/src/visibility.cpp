@@ -2,6 +2,7 @@
 
 #include <embree3/rtcore.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <string>
@@ -14,7 +15,15 @@ struct Visibility::Impl {
     RTCDevice device = nullptr;
     RTCScene scene = nullptr;
     mutable std::atomic<uint64_t> rays{0};
+    std::atomic<int64_t> bytes{0};  ///< what Embree holds (its memory monitor)
 };
+
+namespace {
+bool embreeMemoryMonitor(void* user, ssize_t bytes, bool /*post*/) {
+    static_cast<std::atomic<int64_t>*>(user)->fetch_add(int64_t(bytes));
+    return true;
+}
+}  // namespace
 
 namespace {
 void addFaces(const Object& object, const std::vector<Face>& faces, std::vector<float>& vertices,
@@ -39,6 +48,7 @@ void addFaces(const Object& object, const std::vector<Face>& faces, std::vector<
 Visibility::Visibility(const Scene& scene, const Vec3& origin, double scale) : m_impl(std::make_unique<Impl>()) {
     m_impl->device = rtcNewDevice("threads=0");
     if (!m_impl->device) throw Error("Embree: cannot create a device");
+    rtcSetDeviceMemoryMonitorFunction(m_impl->device, embreeMemoryMonitor, &m_impl->bytes);
     // Group 0: objects without explicit levels; groups 1..31: subdivision objects by index
     // mod 31, each its own geometry with mask bit 1 << group.
     std::vector<std::vector<float>> vertices(32);
@@ -126,6 +136,8 @@ bool Visibility::intersect(const Vec3& origin, const Vec3& direction, double tFa
 }
 
 uint64_t Visibility::raysCast() const { return m_impl->rays.load(); }
+
+uint64_t Visibility::bytes() const { return uint64_t(std::max<int64_t>(0, m_impl->bytes.load())); }
 
 uint32_t Visibility::maskExcluding(const Scene& scene, uint32_t object) {
     if (object >= scene.objects.size() || scene.objects[object].levels.empty()) return 0xFFFFFFFFu;

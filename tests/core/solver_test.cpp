@@ -4,6 +4,7 @@
 
 #include <cmath>
 
+#include "dirclust/error.h"
 #include "dirclust/form_factor.h"
 #include "dirclust/solver.h"
 #include "test_scenes.h"
@@ -265,8 +266,43 @@ TEST(Solver, NearCoincidentSurfacesGainNoEnergy) {
         // A cluster link ignores visibility inside the receiving cluster (paper 3.2), so
         // with clustering the covered floor shares the light of the one covering it (the
         // power delivered stays right, which the escaped check above holds it to).
-        if (c == Clustering::None)
+        if (c == Clustering::None) {
             for (const Rgb& b : sol.polygonRadiosity[0]) EXPECT_LT(b.g, 1e-6) << "the covered floor is lit";
+        }
         for (const Rgb& b : sol.polygonRadiosity[1]) EXPECT_GT(b.g, 0.01) << toString(c);
     }
+}
+
+// Memory limit (issue 7, item 3), one layer below the CLI's test: a limit the unrefined
+// hierarchy already exceeds is an error; one between the unrefined and the refined sizes
+// stops refinement with a valid solution and the solver's data within the limit.
+TEST(Solver, MemoryLimitStopsRefinementWithinTheLimit) {
+    Scene scene;
+    const uint32_t grey = addMaterial(scene, "grey", Rgb(0.7));
+    const uint32_t lamp = addMaterial(scene, "lamp", Rgb(0.0), Rgb(1.0 / kPi));
+    addBox(scene, "room", grey, {0, 0, 0}, {1, 1, 1}, true, 4);
+    addQuad(scene, "lamp", lamp, {0.4, 0.4, 0.99}, {0.6, 0.4, 0.99}, {0.6, 0.6, 0.99}, {0.4, 0.6, 0.99});
+    SolverOptions opt;
+    opt.epsilon = 1e-4;
+    Solver free(scene, opt);
+    free.solve();
+    const SolverStats full = free.stats();
+    ASSERT_FALSE(full.memoryLimited);
+
+    opt.maxMemoryBytes = 1000;
+    Solver tiny(scene, opt);
+    EXPECT_THROW(tiny.solve(), Error);
+
+    opt.maxMemoryBytes = full.bytesSolver / 2;
+    Solver capped(scene, opt);
+    capped.solve();
+    const SolverStats& st = capped.stats();
+    EXPECT_TRUE(st.memoryLimited);
+    EXPECT_EQ(st.stopReason, "memory limit");
+    EXPECT_LT(st.links, full.links);
+    // The estimate counts capacities and growth transients, so what is held stays below it.
+    EXPECT_LE(st.bytesSolver, opt.maxMemoryBytes);
+    EXPECT_TRUE(st.converged);
+    // Coarser links, the same energy balance: emitted = absorbed + escaped to round-off.
+    EXPECT_LT(st.balanceRel, 1e-12);
 }

@@ -69,7 +69,11 @@ struct SolverOptions {
     int maxIterations = 200;   ///< gather–push–pull sweeps
     double timeBudgetSeconds = 0;  ///< 0 = unlimited
     uint64_t maxLinks = 200'000'000;  ///< refinement stops at this many links
-    uint64_t maxMemoryBytes = 0;      ///< 0 = unlimited; refinement stops before exceeding it
+    /// 0 = unlimited. Refinement stops before the solver's estimated memory would exceed
+    /// it: its hierarchy, links and SH with their growth transients, Embree's structure,
+    /// and `outputBytesPerLeaf` for each leaf (what the caller builds from the solution).
+    uint64_t maxMemoryBytes = 0;
+    uint64_t outputBytesPerLeaf = 512;
     int threads = 0;  ///< 0 = all hardware threads
     uint64_t seed = 1;
 

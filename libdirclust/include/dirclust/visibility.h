@@ -39,6 +39,8 @@ public:
     bool intersect(const Vec3& origin, const Vec3& direction, double tFar, double* tHit) const;
 
     uint64_t raysCast() const;
+    /// Bytes Embree holds for the scene (its acceleration structure and buffers).
+    uint64_t bytes() const;
 
     /// The mask that ignores object `object`'s own triangles when it has an explicit
     /// (subdivision) hierarchy; other objects keep blocking. Objects with hierarchies share
