@@ -1,6 +1,7 @@
 #include "dirclust/io/solution_io.h"
 
 #include <cmath>
+#include <cassert>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -34,6 +35,7 @@ public:
     void vec3(const Vec3& v) { f64(v.x); f64(v.y); f64(v.z); }
     void rgb(const Rgb& v) { f64(v.r); f64(v.g); f64(v.b); }
     std::string& str() { return m_out; }
+    void reserve(size_t n) { m_out.reserve(n); }
 
 private:
     std::string m_out;
@@ -102,7 +104,19 @@ constexpr uint64_t kElementBytes = 4 + 4 + 1 + 12 * 8 + 8 * 8 + 3 * 8 + 8 + 3 * 
 }  // namespace
 
 std::string serializeSolution(const Solution& s) {
+    // The exact size first: appending to a growing string would hold the old and the new
+    // buffer at once (heaptrack: 47 MB of a 169 MB peak on a 64k-polygon solve).
+    size_t size = 8 + 4 + 4 + 8 + s.elements.size() * kElementBytes + 8;
+    for (const auto& v : s.faceElementBegin) size += 8 + 4 * v.size();
+    size += 8;
+    for (const auto& v : s.polygonRadiosity) size += 8 + 24 * v.size();
+    size += 8;
+    for (const auto& v : s.polygonArea) size += 8 + 8 * v.size();
+    size += 8;
+    for (const GlossyIntensity& g : s.glossy) size += 4 + 8 + 24 * g.coefficients.size();
+    size += 8 + 96 * s.incidentSh1.size() + 8;
     Writer w;
+    w.reserve(size);
     w.bytes(kMagic, 8);
     w.u32(kSolutionFormatVersion);
     w.u32(0);
@@ -144,6 +158,7 @@ std::string serializeSolution(const Solution& s) {
     for (const auto& sh : s.incidentSh1)
         for (const Rgb& c : sh) w.rgb(c);
     w.bytes(kEnd, 8);
+    assert(w.str().size() == size);
     return std::move(w.str());
 }
 
