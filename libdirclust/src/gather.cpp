@@ -37,6 +37,14 @@ void Impl::sortLinks() {
     }
     clusterLinkBegin[clusters.size()] = acc;
     impulse.assign(links.size(), {0, 0, 0});
+    // Direction and source kind of each cluster-receiver link, packed for the push.
+    this->firstClusterLink = firstClusterLink;
+    pushDirection.resize(links.size() - firstClusterLink);
+    for (uint32_t i = firstClusterLink; i < links.size(); ++i) {
+        const Link& l = links[i];
+        pushDirection[i - firstClusterLink] = {l.direction[0], l.direction[1], l.direction[2],
+                                               refKind(l.source) == NodeKind::Light ? 1.0f : 0.0f};
+    }
     stats.links = links.size();
     stats.clusterLinks = 0;
     for (const Link& l : links)
@@ -107,24 +115,37 @@ constexpr double kSameNormal = 1 - 1e-12;
 void Impl::pushFromClusters(uint32_t leafCluster, const Vec3& nrm, Rgb& surface, Rgb& light, int gorder, double* gs,
                             double* gl, double* y) const {
     const size_t gn = gorder >= 0 ? size_t(shCount(gorder)) : 0;
+    // Local sums (the references could alias the arrays read here, which would keep the
+    // compiler storing them at every link), and the links' directions from the compact
+    // pushDirection array (a quarter of a Link's bytes: this loop is memory-bound).
+    double s0 = 0, s1 = 0, s2 = 0, l0 = 0, l1 = 0, l2 = 0;
     for (uint32_t c = leafCluster; c != kNone; c = clusters[c].parent) {
-        for (uint32_t li = clusterLinkBegin[c]; li < clusterLinkBegin[c + 1]; ++li) {
-            const Link& l = links[li];
-            const double t = -(nrm.x * l.direction[0] + nrm.y * l.direction[1] + nrm.z * l.direction[2]);
+        const uint32_t end = clusterLinkBegin[c + 1];
+        for (uint32_t li = clusterLinkBegin[c]; li < end; ++li) {
+            const std::array<float, 4>& d = pushDirection[li - firstClusterLink];
+            const double t = -(nrm.x * double(d[0]) + nrm.y * double(d[1]) + nrm.z * double(d[2]));
             if (t <= 0) continue;
             const auto& p = impulse[li];
-            const Rgb e{p[0] * t, p[1] * t, p[2] * t};
-            const bool fromLight = refKind(l.source) == NodeKind::Light;
-            if (fromLight) light += e;
-            else surface += e;
+            const bool fromLight = d[3] != 0;
+            if (fromLight) {
+                l0 += p[0] * t;
+                l1 += p[1] * t;
+                l2 += p[2] * t;
+            } else {
+                s0 += p[0] * t;
+                s1 += p[1] * t;
+                s2 += p[2] * t;
+            }
             if (gorder >= 0) {
-                shEvaluate(gorder, Vec3{l.direction[0], l.direction[1], l.direction[2]}, y);
+                shEvaluate(gorder, Vec3{double(d[0]), double(d[1]), double(d[2])}, y);
                 double* g = fromLight ? gl : gs;
                 for (int ch = 0; ch < 3; ++ch)
                     for (size_t i = 0; i < gn; ++i) g[size_t(ch) * gn + i] += p[size_t(ch)] * y[i];
             }
         }
     }
+    surface += Rgb(s0, s1, s2);
+    light += Rgb(l0, l1, l2);
 }
 
 void Impl::pushPull(bool unit) {
@@ -320,8 +341,29 @@ void Impl::pullClusters(bool unit) {
     (void)unit;
     std::fill(clusterIntensity.begin(), clusterIntensity.end(), 0.0);
     std::fill(clusterImax.begin(), clusterImax.end(), 0.0);
+    // Bottom-up, one tree level at a time: the clusters of a level are independent (each
+    // writes only its own distribution, from children one level down), so a level is one
+    // parallel loop and the sums keep their order whatever the thread count.
+    size_t counted = 0;
+    for (const auto& level : clusterLevels) counted += level.size();
+    if (counted != clusters.size()) {
+        clusterLevels.clear();
+        for (uint32_t ci = 0; ci < clusters.size(); ++ci) {
+            if (clusters[ci].depth >= clusterLevels.size()) clusterLevels.resize(size_t(clusters[ci].depth) + 1);
+            clusterLevels[clusters[ci].depth].push_back(ci);
+        }
+    }
+    for (size_t depth = clusterLevels.size(); depth-- > 0;) {
+        const std::vector<uint32_t>& level = clusterLevels[depth];
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, level.size(), 64), [&](const tbb::blocked_range<size_t>& range) {
+            for (size_t k = range.begin(); k != range.end(); ++k) pullCluster(level[k]);
+        });
+    }
+}
+
+void Impl::pullCluster(uint32_t ci) {
     double y[shCount(kMaxShOrder)];
-    for (size_t ci = clusters.size(); ci-- > 0;) {
+    {
         const Cluster& c = clusters[ci];
         const size_t n = size_t(shCount(clusterIntensityOrder[ci]));
         double* I = &clusterIntensity[clusterIntensityOffset[ci]];

@@ -61,6 +61,7 @@ void SolverOptions::validate() const {
         bad("min_element_area", std::to_string(minElementAreaFraction), "is outside (0,1)");
     if (maxIterations < 1) bad("max_iterations", std::to_string(maxIterations), "must be >= 1");
     if (!(tolerance > 0)) bad("tolerance", std::to_string(tolerance), "must be > 0");
+    if (!(refinementSettle >= 0 && refinementSettle < 1)) bad("refinement_settle", std::to_string(refinementSettle), "must be in [0, 1)");
 }
 
 double Impl::elapsed() const {
@@ -192,14 +193,20 @@ void Solver::solve(const ProgressCallback& progress) {
 
     for (int pass = 0; !stopAll; ++pass) {
         const double t0 = d.elapsed();
+        const size_t linksBefore = d.links.size();
         const bool refined = d.refinePass(eps, refineDeadline);
+        // At the target ε each pass re-reads the refined solution; once a pass changes less
+        // than opt.refinementSettle of the links, the hierarchy has settled and this pass is
+        // the last (cubes: passes 7-10 added 0.6% of the links for 20% of the time).
+        const bool settled = eps <= opt.epsilon && pass > 0 &&
+                             double(d.links.size()) < double(linksBefore) * (1 + opt.refinementSettle);
         if (d.stats.memoryLimited) d.stats.stopReason = "memory limit";
         d.collectLeaves();
         d.sortLinks();
         d.computeClosure();
         d.stats.refinementPasses = pass + 1;
         refineTime += d.elapsed() - t0;
-        const bool finalPass = (eps <= opt.epsilon && !refined) || d.stats.budgetExhausted || d.stats.memoryLimited;
+        const bool finalPass = (eps <= opt.epsilon && (!refined || settled)) || d.stats.budgetExhausted || d.stats.memoryLimited;
         // Sweeps: a few per intermediate pass (enough to inform the next refinement), to
         // convergence on the final one.
         const double t1 = d.elapsed();
@@ -384,6 +391,7 @@ void Solver::solve(const ProgressCallback& progress) {
     s.bytesTransmittance = 0;
     s.bytesSolver = d.elements.capacity() * sizeof(Element) + d.clusters.capacity() * sizeof(Cluster) +
                     d.links.capacity() * sizeof(Link) + d.impulse.capacity() * sizeof(std::array<double, 3>) +
+                    d.pushDirection.capacity() * sizeof(std::array<float, 4>) +
                     (d.linkBegin.capacity() + d.receivers.capacity() + d.clusterLinkBegin.capacity() +
                      d.leaves.capacity() + d.roots.capacity() + d.rootOrder.capacity()) * sizeof(uint32_t) +
                     d.rootAreaPrefix.capacity() * sizeof(double) + d.clusterImax.capacity() * sizeof(double) + s.bytesSh;

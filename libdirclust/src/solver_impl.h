@@ -123,6 +123,9 @@ struct Impl {
     std::vector<NodeRef> receivers;   ///< receiver of each CSR row
     std::vector<std::array<double, 3>> impulse;  ///< E⊥ per link (immediate push)
     std::vector<uint32_t> clusterLinkBegin;  ///< per cluster: its links in `links`
+    uint32_t firstClusterLink = 0;           ///< links[firstClusterLink..] have cluster receivers
+    /// Per cluster-receiver link (from firstClusterLink): direction, and 1 if from a light.
+    std::vector<std::array<float, 4>> pushDirection;
     std::vector<uint32_t> elementLinkBegin;
     std::vector<uint32_t> leaves;
 
@@ -184,8 +187,12 @@ struct Impl {
                           double* gl, double* y) const;
     void pullElements();
     void pullClusters(bool unit);
+    void pullCluster(uint32_t cluster);  ///< one cluster's I(ω) and bound from its children
+    std::vector<std::vector<uint32_t>> clusterLevels;  ///< cluster indices by tree depth
     void computeClosure();
     double elapsed() const;
+
+    std::vector<FineSurface> fineSurfaces;  ///< per object; empty for objects without levels
 };
 
 }  // namespace dirclust::detail

@@ -65,6 +65,9 @@ struct SolverOptions {
     /// uniform radiosity field stays uniform (row normalisation of the transfer operator).
     bool closureNormalisation = true;
     int closureProbes = 64;
+    /// Refinement at the target ε ends after a pass that grows the links by less than this
+    /// fraction (0 = only when a pass refines nothing).
+    double refinementSettle = 0.01;
     double tolerance = 1e-4;   ///< relative change (extrapolated) at which the solve stops
     int maxIterations = 200;   ///< gather–push–pull sweeps
     double timeBudgetSeconds = 0;  ///< 0 = unlimited
