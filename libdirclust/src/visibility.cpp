@@ -106,14 +106,38 @@ void Visibility::occluded(const Segment* segments, size_t count, uint8_t* occlud
         rtcOccluded16(valid, m_impl->scene, &context, &r);
         for (int k = 0; k < 16; ++k) occluded[i + size_t(k)] = r.tfar[k] < 0 ? 1 : 0;
     }
-    for (; i < count; ++i) {
-        const Segment& s = segments[i];
-        RTCRay r;
-        r.org_x = float(s.origin.x); r.org_y = float(s.origin.y); r.org_z = float(s.origin.z);
-        r.dir_x = float(s.direction.x); r.dir_y = float(s.direction.y); r.dir_z = float(s.direction.z);
-        r.tnear = s.tNear; r.tfar = s.tFar; r.time = 0; r.mask = s.mask; r.id = 0; r.flags = 0;
-        rtcOccluded1(m_impl->scene, &context, &r);
-        occluded[i] = r.tfar < 0 ? 1 : 0;
+    // The rest (a link at the default 4 rays sends 4): packets of 4 or 8 with the unused
+    // lanes invalid. Single rays reach ~70% of the packet throughput on `cubes`
+    // (bench/kernels_bench.cpp, Visibility against the Embree ceiling).
+    while (i < count) {
+        const size_t rest = std::min<size_t>(count - i, 8);
+        alignas(32) RTCRay8 r;
+        alignas(32) int valid[8];
+        for (size_t k = 0; k < 8; ++k) {
+            valid[k] = k < rest ? -1 : 0;
+            const Segment& s = segments[i + std::min(k, rest - 1)];
+            r.org_x[k] = float(s.origin.x); r.org_y[k] = float(s.origin.y); r.org_z[k] = float(s.origin.z);
+            r.dir_x[k] = float(s.direction.x); r.dir_y[k] = float(s.direction.y); r.dir_z[k] = float(s.direction.z);
+            r.tnear[k] = s.tNear; r.tfar[k] = s.tFar;
+            r.time[k] = 0; r.mask[k] = s.mask; r.id[k] = 0; r.flags[k] = 0;
+        }
+        if (rest <= 4) {
+            alignas(16) RTCRay4 r4;
+            alignas(16) int valid4[4];
+            for (int k = 0; k < 4; ++k) {
+                valid4[k] = valid[k];
+                r4.org_x[k] = r.org_x[k]; r4.org_y[k] = r.org_y[k]; r4.org_z[k] = r.org_z[k];
+                r4.dir_x[k] = r.dir_x[k]; r4.dir_y[k] = r.dir_y[k]; r4.dir_z[k] = r.dir_z[k];
+                r4.tnear[k] = r.tnear[k]; r4.tfar[k] = r.tfar[k];
+                r4.time[k] = 0; r4.mask[k] = r.mask[k]; r4.id[k] = 0; r4.flags[k] = 0;
+            }
+            rtcOccluded4(valid4, m_impl->scene, &context, &r4);
+            for (size_t k = 0; k < rest; ++k) occluded[i + k] = r4.tfar[k] < 0 ? 1 : 0;
+        } else {
+            rtcOccluded8(valid, m_impl->scene, &context, &r);
+            for (size_t k = 0; k < rest; ++k) occluded[i + k] = r.tfar[k] < 0 ? 1 : 0;
+        }
+        i += rest;
     }
     m_impl->rays += count;
 }
