@@ -2,25 +2,33 @@
 # The paper's table (Sillion, Drettakis, Soler 1995): polygons, time and peak memory for
 # directional, isotropic and no clustering on `simple` and `cubes`, at the scene's ε.
 # Usage: bench/paper_table.sh [RUNS]  (median of RUNS runs, default 3). Prints Markdown.
+# Environment: BUILD_DIR (default build); PAPER_TABLE_SKIP, space-separated SCENE:MODE pairs
+# not run (their row says so), e.g. "cubes:none" (227 s and 2.9 GiB on the 2-core machine).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 RUNS="${1:-3}"
-BIN=build/bin/dirclust
+BIN="${BUILD_DIR:-build}/bin/dirclust"
+SKIP=" ${PAPER_TABLE_SKIP:-} "
 OUT=$(mktemp -d)
 echo "| scene | polygons | clustering | links | time (s, median of $RUNS) | peak RSS (MiB) | solver memory (MiB) |"
 echo "|---|---|---|---|---|---|---|"
 for scene in simple cubes; do
   for mode in directional isotropic none; do
+    if [[ "$SKIP" == *" $scene:$mode "* ]]; then
+      echo "| $scene | | $mode | (skipped) | | | |"
+      continue
+    fi
     times=()
     for r in $(seq "$RUNS"); do
       "$BIN" solve "examples/$scene/scene.json" --out "$OUT/run" --clustering "$mode" --no-exports --quiet
       times+=("$(grep -o '"solver_total": [0-9.e+-]*' "$OUT/run/report.json" | awk '{print $2}')")
     done
-    med=$(printf '%s\n' "${times[@]}" | sort -g | awk '{a[NR]=$1} END{print a[int((NR+1)/2)]}')
+    med=$(printf '%s\n' "${times[@]}" | sort -g | awk '{a[NR]=$1} END{printf "%.2f", a[int((NR+1)/2)]}')
     polys=$(grep -o '"polygons": [0-9]*' "$OUT/run/report.json" | awk '{print $2}')
     links=$(grep -o '"links": [0-9]*' "$OUT/run/report.json" | head -1 | awk '{print $2}')
-    rss=$(grep -o '"peak_rss": [0-9]*' "$OUT/run/report.json" | awk '{printf "%.1f", $2/1048576}')
-    mem=$(grep -o '"solver": [0-9]*' "$OUT/run/report.json" | awk '{printf "%.1f", $2/1048576}')
+    # First match: memory_bytes.peak_rss / .solver (per_polygon repeats the keys further down).
+    rss=$(grep -o '"peak_rss": [0-9]*' "$OUT/run/report.json" | head -1 | awk '{printf "%.1f", $2/1048576}')
+    mem=$(grep -o '"solver": [0-9]*' "$OUT/run/report.json" | head -1 | awk '{printf "%.1f", $2/1048576}')
     echo "| $scene | $polys | $mode | $links | $med | $rss | $mem |"
   done
 done
