@@ -12,7 +12,7 @@
 #             paper's table once and without cubes/none (227 s, 2.9 GiB); results go to
 #             bench/results/quick/ (ignored by git) so the committed figures stay as they are.
 # Environment: BUILD_DIR (default build), RESULTS_DIR (default bench/results, or
-# bench/results/quick with --quick), SWEEP_MAX (default 250000; 1000 with --quick),
+# bench/results/quick with --quick), SWEEP_MAX (default 1000000; 1000 with --quick),
 # SWEEP_EPSILON (1e-3), PAPER_RUNS (3; 1 with --quick), BENCH_FILTER (regex, default all).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -36,7 +36,7 @@ if [ "$QUICK" = 1 ]; then
   MODE=quick
 else
   RESULTS_DIR="${RESULTS_DIR:-bench/results}"
-  SWEEP_MAX="${SWEEP_MAX:-250000}"
+  SWEEP_MAX="${SWEEP_MAX:-1000000}"
   PAPER_RUNS="${PAPER_RUNS:-3}"
   PAPER_SKIP=""
   MIN_TIME=()
