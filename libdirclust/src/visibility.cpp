@@ -60,7 +60,9 @@ Visibility::Visibility(const Scene& scene, const Vec3& origin, double scale) : m
                  origin, scale);
     }
     m_impl->scene = rtcNewScene(m_impl->device);
-    rtcSetSceneBuildQuality(m_impl->scene, RTC_BUILD_QUALITY_HIGH);
+    // MEDIUM (Embree's default) builds 5x faster than HIGH (spatial splits) and traverses as
+    // fast on our scenes: bench/kernels_bench.cpp, BM_EmbreeBuild / BM_EmbreeOccluded.
+    rtcSetSceneBuildQuality(m_impl->scene, RTC_BUILD_QUALITY_MEDIUM);
     for (int group = 0; group < 32; ++group) {
         const auto& vs = vertices[size_t(group)];
         const auto& is = indices[size_t(group)];
