@@ -27,7 +27,130 @@ void finishGeometry(Element& e) {
 
 Vec2 lerp2(const Vec2& a, const Vec2& b, double t) { return {a.u + (b.u - a.u) * t, a.v + (b.v - a.v) * t}; }
 
+/// A point on a flat triangle or (bilinear) quad.
+Vec3 pointOn(const std::array<Vec3, 4>& p, int count, double u1, double u2) {
+    if (count == 4) {
+        const Vec3 a = p[0] + (p[1] - p[0]) * u1;
+        const Vec3 b = p[3] + (p[2] - p[3]) * u1;
+        return a + (b - a) * u2;
+    }
+    const double s = std::sqrt(u1);
+    return p[0] * (1 - s) + p[1] * (s * (1 - u2)) + p[2] * (s * u2);
+}
+
 }  // namespace
+
+void Impl::buildFineSurfaces() {
+    fineSurfaces.assign(scene.objects.size(), FineSurface{});
+    for (size_t o = 0; o < scene.objects.size(); ++o) {
+        const Object& object = scene.objects[o];
+        if (object.levels.empty()) continue;
+        const size_t L = object.levels.size();
+        FineSurface& fs = fineSurfaces[o];
+        // Children of every face of levels 0..L-1 (CSR), from the parent arrays.
+        std::vector<std::vector<uint32_t>> childBegin(L), childList(L);
+        for (size_t k = 0; k < L; ++k) {
+            const size_t nk = k == 0 ? object.faces.size() : object.levels[k - 1].faces.size();
+            const std::vector<uint32_t>& parent = object.levels[k].parent;
+            childBegin[k].assign(nk + 1, 0);
+            for (uint32_t p : parent)
+                if (p < nk) ++childBegin[k][p + 1];
+            for (size_t f = 0; f < nk; ++f) childBegin[k][f + 1] += childBegin[k][f];
+            childList[k].resize(childBegin[k][nk]);
+            std::vector<uint32_t> fill(childBegin[k].begin(), childBegin[k].end() - 1);
+            for (uint32_t c = 0; c < parent.size(); ++c)
+                if (parent[c] < nk) childList[k][fill[parent[c]]++] = c;
+        }
+        fs.begin.resize(L + 1);
+        fs.end.resize(L + 1);
+        fs.begin[0].assign(object.faces.size(), 0);
+        fs.end[0].assign(object.faces.size(), 0);
+        for (size_t k = 1; k <= L; ++k) {
+            fs.begin[k].assign(object.levels[k - 1].faces.size(), 0);
+            fs.end[k].assign(object.levels[k - 1].faces.size(), 0);
+        }
+        const std::vector<Face>& finest = object.levels.back().faces;
+        std::vector<uint32_t> order;
+        order.reserve(finest.size());
+        // Depth-first from each root: a face's range opens before its children and closes
+        // after them.
+        struct Item { uint32_t level, face; bool close; };
+        std::vector<Item> stack;
+        for (uint32_t r = 0; r < object.faces.size(); ++r) {
+            stack.push_back({0, r, false});
+            while (!stack.empty()) {
+                const Item it = stack.back();
+                stack.pop_back();
+                if (it.close) {
+                    fs.end[it.level][it.face] = uint32_t(order.size());
+                    continue;
+                }
+                fs.begin[it.level][it.face] = uint32_t(order.size());
+                if (it.level == L) {
+                    order.push_back(it.face);
+                    fs.end[it.level][it.face] = uint32_t(order.size());
+                    continue;
+                }
+                stack.push_back({it.level, it.face, true});
+                const auto& cb = childBegin[it.level];
+                for (uint32_t c = cb[it.face + 1]; c-- > cb[it.face];)
+                    stack.push_back({it.level + 1, childList[it.level][c], false});
+            }
+        }
+        fs.face = order;
+        fs.areaPrefix.assign(order.size() + 1, 0.0);
+        for (size_t i = 0; i < order.size(); ++i) {
+            Element e;
+            const FineFace f = fineFace(uint32_t(o), uint32_t(i), false);
+            e.count = f.count;
+            e.corners = f.corners;
+            finishGeometry(e);
+            fs.areaPrefix[i + 1] = fs.areaPrefix[i] + e.area;
+        }
+    }
+}
+
+FineFace Impl::fineFace(uint32_t object, uint32_t i, bool back) const {
+    const Object& o = scene.objects[object];
+    const Face& face = o.levels.back().faces[fineSurfaces[object].face[i]];
+    FineFace f;
+    f.count = face.count;
+    Vec3 c;
+    for (int k = 0; k < face.count; ++k) {
+        f.corners[size_t(k)] = toLocal(o.positions[face.v[size_t(k)]]);
+        c += f.corners[size_t(k)];
+    }
+    const auto& p = f.corners;
+    Vec3 a = cross(p[1] - p[0], p[2] - p[0]);
+    if (f.count == 4) a += cross(p[2] - p[0], p[3] - p[0]);
+    f.normal = normalize(back ? -a : a);
+    f.center = c / double(f.count);
+    return f;
+}
+
+void Impl::applyFineGeometry(Element& e) const {
+    // The element stands for its finest descendants: their total area, area-weighted normal
+    // and centre, and a bounding sphere around them.
+    const FineSurface& fs = fineSurfaces[e.object];
+    double area = 0, radius = 0;
+    Vec3 n, c;
+    for (uint32_t i = e.fineBegin; i < e.fineEnd; ++i) {
+        const FineFace f = fineFace(e.object, i, e.back);
+        const double a = fs.area(i);
+        area += a;
+        n += f.normal * a;
+        c += f.center * a;
+    }
+    if (!(area > 0) || !(length(n) > 1e-12 * area)) return;
+    e.area = area;
+    e.normal = normalize(n);
+    e.center = c / area;
+    for (uint32_t i = e.fineBegin; i < e.fineEnd; ++i) {
+        const FineFace f = fineFace(e.object, i, e.back);
+        for (int k = 0; k < f.count; ++k) radius = std::max(radius, length(f.corners[size_t(k)] - e.center));
+    }
+    e.radius = radius;
+}
 
 void Impl::chooseFrame() {
     Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
@@ -97,6 +220,7 @@ void Impl::buildElements() {
     glossyQuadrature.clear();
     glossyQuadrature.resize(size_t(maxGlossyOrder + 1));
     for (int o = 0; o <= maxGlossyOrder; ++o) glossyQuadrature[size_t(o)] = std::make_unique<ShQuadrature>(4 * o + 4);
+    buildFineSurfaces();
     for (uint32_t o = 0; o < scene.objects.size(); ++o) {
         const Object& object = scene.objects[o];
         const Material& m = scene.materials.at(object.material);
@@ -122,6 +246,11 @@ void Impl::buildElements() {
                 }
                 finishGeometry(e);
                 e.levelFace = f;
+                if (!object.levels.empty() && fineSurfaces[o].end[0][f] > fineSurfaces[o].begin[0][f]) {
+                    e.fineBegin = fineSurfaces[o].begin[0][f];
+                    e.fineEnd = fineSurfaces[o].end[0][f];
+                    applyFineGeometry(e);
+                }
                 e.rho = m.diffuse;
                 if (m.model == BrdfModel::Phong) e.rho = m.diffuse + m.specular;
                 e.emitted = m.emission * kPi;
@@ -184,6 +313,12 @@ void Impl::subdivideElement(uint32_t index) {
             }
             c.level = parent.level + 1;
             c.levelFace = f;
+            c.fineBegin = c.fineEnd = kNone;
+            const FineSurface& fs = fineSurfaces[parent.object];
+            if (c.level < object.levels.size() && fs.end[c.level][f] > fs.begin[c.level][f]) {
+                c.fineBegin = fs.begin[c.level][f];
+                c.fineEnd = fs.end[c.level][f];
+            }
             children.push_back(c);
         }
     } else if (parent.count == 4) {
@@ -228,6 +363,7 @@ void Impl::subdivideElement(uint32_t index) {
     const uint32_t first = uint32_t(elements.size());
     for (Element& c : children) {
         finishGeometry(c);
+        if (c.fineBegin != kNone) applyFineGeometry(c);
         c.parent = index;
         c.firstChild = kNone;
         c.childCount = 0;
@@ -309,22 +445,50 @@ uint32_t Impl::sampledRoot(NodeRef r, double u) const {
     return rootOrder[k];
 }
 
+SurfaceSample Impl::sampleElement(uint32_t index, double u1, double u2, double u3) const {
+    const Element& e = elements[index];
+    if (e.fineBegin == kNone) return {pointOn(e.corners, e.count, u1, u2), e.normal, kNone};
+    // Area-weighted over the finest descendants: the element measures the surface the
+    // finest mesh would, not the flat face between its corners (which lies inside it).
+    const FineSurface& fs = fineSurfaces[e.object];
+    const double a0 = fs.areaPrefix[e.fineBegin], a1 = fs.areaPrefix[e.fineEnd];
+    const double target = a0 + u3 * (a1 - a0);
+    auto it = std::upper_bound(fs.areaPrefix.begin() + e.fineBegin + 1, fs.areaPrefix.begin() + e.fineEnd + 1, target);
+    uint32_t k = uint32_t(it - fs.areaPrefix.begin()) - 1;
+    k = std::min(std::max(k, e.fineBegin), e.fineEnd - 1);
+    // On the two triangles the visibility scene holds (v0 v1 v2, v0 v2 v3), not on the
+    // bilinear patch, so that a point's own surface cannot shadow it.
+    const FineFace f = fineFace(e.object, k, e.back);
+    const auto& p = f.corners;
+    std::array<Vec3, 4> tri = p;
+    if (f.count == 4) {
+        const double t1 = length(cross(p[1] - p[0], p[2] - p[0])), t2 = length(cross(p[2] - p[0], p[3] - p[0]));
+        const double share = t1 + t2 > 0 ? t1 / (t1 + t2) : 0.5;
+        if (u1 < share) {
+            u1 = u1 / share;
+        } else {
+            u1 = share < 1 ? (u1 - share) / (1 - share) : 0.0;
+            tri = {p[0], p[2], p[3], p[3]};
+        }
+        u1 = std::min(u1, 1.0);
+    }
+    return {pointOn(tri, 3, u1, u2), f.normal, k};
+}
+
 Vec3 Impl::samplePoint(NodeRef r, double u1, double u2, double u3) const {
     if (refKind(r) == NodeKind::Light) return lights[refIndex(r)].position;
-    const Element* e = nullptr;
     if (refKind(r) == NodeKind::Cluster) {
-        // An area-weighted point on the surfaces inside the cluster.
-        e = &elements[sampledRoot(r, u3)];
-    } else {
-        e = &elements[refIndex(r)];
+        // An area-weighted point on the surfaces inside the cluster: u3 chooses the root, and
+        // its place within the root's share of the area the point's finest face.
+        const Cluster& c = clusters[refIndex(r)];
+        const double target = rootAreaPrefix[c.rootBegin] + u3 * (rootAreaPrefix[c.rootEnd] - rootAreaPrefix[c.rootBegin]);
+        auto it = std::upper_bound(rootAreaPrefix.begin() + c.rootBegin + 1, rootAreaPrefix.begin() + c.rootEnd + 1, target);
+        const size_t k = std::min<size_t>(std::max<size_t>(size_t(it - rootAreaPrefix.begin()) - 1, c.rootBegin), c.rootEnd - 1);
+        const double w = rootAreaPrefix[k + 1] - rootAreaPrefix[k];
+        const double v = w > 0 ? std::clamp((target - rootAreaPrefix[k]) / w, 0.0, 1.0) : 0.0;
+        return sampleElement(rootOrder[k], u1, u2, v).point;
     }
-    if (e->count == 4) {
-        const Vec3 a = e->corners[0] + (e->corners[1] - e->corners[0]) * u1;
-        const Vec3 b = e->corners[3] + (e->corners[2] - e->corners[3]) * u1;
-        return a + (b - a) * u2;
-    }
-    const double s = std::sqrt(u1);
-    return e->corners[0] * (1 - s) + e->corners[1] * (s * (1 - u2)) + e->corners[2] * (s * u2);
+    return sampleElement(refIndex(r), u1, u2, u3).point;
 }
 
 void Impl::buildClusters() {
@@ -466,10 +630,21 @@ void Impl::buildClusters() {
                 c.rhoMax = std::max(c.rhoMax, clusters[cc].rhoMax);
             } else {
                 const Element& e = elements[refIndex(child)];
-                shEvaluate(clusterOrder, e.normal, y.data());
-                for (int l = 0; l <= clusterOrder; ++l)
-                    for (int m = -l; m <= l; ++m)
-                        P[shIndex(l, m)] += e.area * clusterTangent[size_t(l)] * y[size_t(shIndex(l, m))];
+                if (e.fineBegin != kNone) {
+                    // A coarse subdivision root: the projected area of its finest faces.
+                    const FineSurface& fs = fineSurfaces[e.object];
+                    for (uint32_t i = e.fineBegin; i < e.fineEnd; ++i) {
+                        shEvaluate(clusterOrder, fineFace(e.object, i, e.back).normal, y.data());
+                        for (int l = 0; l <= clusterOrder; ++l)
+                            for (int m = -l; m <= l; ++m)
+                                P[shIndex(l, m)] += fs.area(i) * clusterTangent[size_t(l)] * y[size_t(shIndex(l, m))];
+                    }
+                } else {
+                    shEvaluate(clusterOrder, e.normal, y.data());
+                    for (int l = 0; l <= clusterOrder; ++l)
+                        for (int m = -l; m <= l; ++m)
+                            P[shIndex(l, m)] += e.area * clusterTangent[size_t(l)] * y[size_t(shIndex(l, m))];
+                }
                 c.area += e.area;
                 c.rhoMax = std::max(c.rhoMax, e.rho.maxComponent());
             }

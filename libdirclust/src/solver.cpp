@@ -104,8 +104,16 @@ bool seesClosedEnvironment(const Impl& impl, const Element& e, int probes, uint6
     };
     for (int k = 0; k < probes; ++k) {
         const double u1 = ((k % side) + uniform()) / side, u2 = (((k / side) % side) + uniform()) / side;
-        Vec3 p;
-        if (e.count == 4) {
+        Vec3 p, nrm = e.normal, t1 = t, b1 = b;
+        if (e.fineBegin != kNone) {
+            // A coarse subdivision element lies inside its limit surface: probe from its
+            // finest faces, or every probe would hit the object's own surface.
+            const double v1 = uniform(), v2 = uniform(), v3 = uniform();
+            const SurfaceSample x = impl.sampleElement(uint32_t(&e - impl.elements.data()), v1, v2, v3);
+            p = x.point;
+            nrm = x.normal;
+            orthonormalBasis(nrm, t1, b1);
+        } else if (e.count == 4) {
             const Vec3 a = e.corners[0] + (e.corners[1] - e.corners[0]) * uniform();
             const Vec3 c = e.corners[3] + (e.corners[2] - e.corners[3]) * uniform();
             p = a + (c - a) * uniform();
@@ -114,8 +122,8 @@ bool seesClosedEnvironment(const Impl& impl, const Element& e, int probes, uint6
             p = e.corners[0] * (1 - s) + e.corners[1] * (s * (1 - v)) + e.corners[2] * (s * v);
         }
         const double r = std::sqrt(u1), phi = 2 * kPi * u2;
-        const Vec3 d = t * (r * std::cos(phi)) + b * (r * std::sin(phi)) + e.normal * std::sqrt(std::max(0.0, 1 - u1));
-        const Vec3 origin = p + e.normal * (1e-6 * impl.sceneDiagonal);
+        const Vec3 d = t1 * (r * std::cos(phi)) + b1 * (r * std::sin(phi)) + nrm * std::sqrt(std::max(0.0, 1 - u1));
+        const Vec3 origin = p + nrm * (1e-6 * impl.sceneDiagonal);
         Segment& seg = batch[filled++];
         seg.origin = origin;
         seg.direction = d;
@@ -171,7 +179,10 @@ void Solver::solve(const ProgressCallback& progress) {
     if (opt.closureNormalisation) {
         tbb::parallel_for(size_t(0), d.roots.size(), [&](size_t i) {
             Element& e = d.elements[d.roots[i]];
-            e.closed = seesClosedEnvironment(d, e, opt.closureProbes, opt.seed * 7919 + i);
+            // A coarse subdivision root stands for its finest faces, each of which would get
+            // its own probes as a flat face: it is closed only if all of them would be.
+            const int probes = opt.closureProbes * (e.fineBegin != kNone ? int(std::min<uint32_t>(e.fineEnd - e.fineBegin, 16)) : 1);
+            e.closed = seesClosedEnvironment(d, e, probes, opt.seed * 7919 + i);
         });
     }
     d.pullClusters(false);

@@ -42,6 +42,35 @@ struct Element {
     float closureExact = 1;  ///< and of the exact part (1 unless the approximate part is absent)
     bool closed = false;
     int32_t glossy = -1;  ///< slot in the glossy arrays (Phong material), or -1 (diffuse)
+    /// A coarse element of an explicit hierarchy (subdivision surface) stands for its finest
+    /// descendants, fineBegin..fineEnd in Impl::fineSurfaces[object]: area, normal and
+    /// centre above are theirs (total, area-weighted), and its sample points lie on them.
+    /// kNone for every other element (flat faces, finest levels).
+    uint32_t fineBegin = kNone, fineEnd = kNone;
+};
+
+/// A sampled point on an element's surface: its normal there, and the finest face it lies
+/// on (index into the object's FineSurface, kNone for a flat element).
+struct SurfaceSample {
+    Vec3 point, normal;
+    uint32_t fine = kNone;
+};
+
+/// The finest faces of one explicit-hierarchy object in depth-first order of its element
+/// tree, so that every face of every level covers one contiguous range of them.
+struct FineSurface {
+    std::vector<uint32_t> face;      ///< index into Object::levels.back().faces
+    std::vector<double> areaPrefix;  ///< local-frame areas, size + 1
+    /// Per level k (0 = Object::faces, k = Object::levels[k-1]): range of each face.
+    std::vector<std::vector<uint32_t>> begin, end;
+    double area(uint32_t i) const { return areaPrefix[i + 1] - areaPrefix[i]; }
+};
+
+/// Geometry of one finest face (local frame), computed when needed.
+struct FineFace {
+    std::array<Vec3, 4> corners{};
+    Vec3 normal, center;
+    uint8_t count = 3;
 };
 
 struct Cluster {
@@ -159,6 +188,15 @@ struct Impl {
     double areaOf(NodeRef r) const;
     Vec3 samplePoint(NodeRef r, double u1, double u2, double u3) const;
     uint32_t sampledRoot(NodeRef cluster, double u) const;  ///< area-weighted root in a cluster
+    /// A point on element e (on its finest descendants, area-weighted by u3, for a coarse
+    /// element of an explicit hierarchy; u3 is unused otherwise).
+    SurfaceSample sampleElement(uint32_t e, double u1, double u2, double u3) const;
+    bool hasFine(uint32_t e) const { return elements[e].fineBegin != kNone; }
+    /// Finest face i (in FineSurface order) of an object; the normal is reversed for the
+    /// back side of a two-sided face.
+    FineFace fineFace(uint32_t object, uint32_t i, bool back) const;
+    void buildFineSurfaces();
+    void applyFineGeometry(Element& e) const;
     void buildRootGuide();
     void collectLeaves();
 

@@ -275,9 +275,9 @@ void Impl::evaluateLink(Link& link) const {
         }
     }
     uint32_t sampleObject = kNone;
-    auto sampleReceiver = [&](double u1, double u2, double u3) {
+    auto sampleReceiver = [&](double u1, double u2, double u3) -> SurfaceSample {
         sampleObject = kNone;
-        if (refKind(r) != NodeKind::Cluster) return samplePoint(r, u1, u2, u3);
+        if (refKind(r) != NodeKind::Cluster) return sampleElement(refIndex(r), u1, u2, u3);
         uint32_t root;
         if (tabulated > 0) {
             const double target = u3 * cdf[tabulated - 1];
@@ -292,7 +292,15 @@ void Impl::evaluateLink(Link& link) const {
             }
         }
         sampleObject = elements[root].object;
-        return samplePoint(makeRef(NodeKind::Element, root), u1, u2, 0);
+        if (!hasFine(root)) return sampleElement(root, u1, u2, 0);
+        // A coarse subdivision root: its finest face, in proportion to its projected area
+        // toward the source too (by rejection), as the flat finest mesh's roots would be.
+        SurfaceSample x = sampleElement(root, u1, u2, rng.uniform());
+        for (int attempt = 0; attempt < 16; ++attempt) {
+            if (rng.uniform() < std::max(0.0, -dot(x.normal, dir))) break;
+            x = sampleElement(root, u1, u2, rng.uniform());
+        }
+        return x;
     };
     uint32_t mask = 0xFFFFFFFFu;
     if (refKind(s) == NodeKind::Element) mask &= Visibility::maskExcluding(scene, elements[refIndex(s)].object);
@@ -300,6 +308,18 @@ void Impl::evaluateLink(Link& link) const {
     Segment segments[64];
     double kernel[64];
     double sum = 0, kmin = 1e300, kmax = 0;
+    // A coarse subdivision receiver is curved: the form factor varies over it with its
+    // normal far more than over a flat face, and a few sample points would make a noisy
+    // link. Control variate: the unoccluded form factor to the source's polygon, G(x),
+    // whose mean over the receiver is integrated separately with more points (no rays);
+    // transfer = mean(K·V − G) + mean G, unbiased, and exact when nothing is in the way.
+    const bool controlled = exact && hasFine(refIndex(r));
+    double control[64];
+    double controlSum = 0;
+    auto unoccluded = [&](const SurfaceSample& at) {
+        const Element& es = elements[refIndex(s)];
+        return dot(at.point - es.center, es.normal) > 0 ? pointToPolygonFormFactor(at.point, at.normal, es.corners.data(), es.count) : 0.0;
+    };
     int blockedCount = 0;
     // Links refined from a partially visible parent get four times the rays: partial
     // visibility is where the estimate is noisy. The decision uses the parent's samples,
@@ -317,25 +337,47 @@ void Impl::evaluateLink(Link& link) const {
             const double sv = (((k / strata) % strata) + rng.uniform()) / strata;
             const double ju = ((k % strata) + rng.uniform()) / strata;
             const double jv = (((k / strata) % strata) + rng.uniform()) / strata;
-            const Vec3 x = sampleReceiver(su, sv, (k + rng.uniform()) / total);
+            const SurfaceSample xs = sampleReceiver(su, sv, (k + rng.uniform()) / total);
+            const Vec3 x = xs.point;
             uint32_t segmentMask = mask;
             if (sampleObject != kNone) segmentMask &= Visibility::maskExcluding(scene, sampleObject);
             Vec3 y;
+            SurfaceSample ys;
             if (refKind(s) == NodeKind::Cluster) {
                 const uint32_t root = sampledRoot(s, rng.uniform());
                 segmentMask &= Visibility::maskExcluding(scene, elements[root].object);
-                y = samplePoint(makeRef(NodeKind::Element, root), ju, jv, 0);
+                y = sampleElement(root, ju, jv, hasFine(root) ? rng.uniform() : 0).point;
+            } else if (refKind(s) == NodeKind::Element) {
+                ys = sampleElement(refIndex(s), ju, jv, rng.uniform());
+                y = ys.point;
             } else {
                 y = samplePoint(s, ju, jv, rng.uniform());
             }
             if (exact) {
                 const Element& es = elements[refIndex(s)];
-                const Element& er = elements[refIndex(r)];
+                // The receiving point's own normal (a coarse subdivision element's points
+                // lie on its finest faces). A coarse subdivision source: the form factor of
+                // the finest face its sample point lies on, over the probability of drawing
+                // it (a/A), an unbiased estimate of the whole curved surface's.
+                const Vec3* poly = es.corners.data();
+                int polyCount = es.count;
+                Vec3 sc = es.center, sn = es.normal;
+                double weight = 1;
+                std::array<Vec3, 4> fineCorners;
+                if (ys.fine != kNone) {
+                    const FineSurface& fs = fineSurfaces[es.object];
+                    const FineFace f = fineFace(es.object, ys.fine, es.back);
+                    fineCorners = f.corners;
+                    poly = fineCorners.data();
+                    polyCount = f.count;
+                    sc = f.center;
+                    sn = f.normal;
+                    weight = (fs.areaPrefix[es.fineEnd] - fs.areaPrefix[es.fineBegin]) / fs.area(ys.fine);
+                }
                 // A one-sided source radiates only into the half-space in front of it: a
                 // receiving point behind its plane (a surface under another) gets nothing.
-                kernel[j] = dot(x - es.center, es.normal) > 0
-                                ? pointToPolygonFormFactor(x, er.normal, es.corners.data(), es.count)
-                                : 0.0;
+                kernel[j] = dot(x - sc, sn) > 0 ? weight * pointToPolygonFormFactor(x, xs.normal, poly, polyCount) : 0.0;
+                if (controlled) control[j] = poly == es.corners.data() ? kernel[j] : unoccluded(xs);
             } else {
                 // Point-to-point factor 1/r², bounded as r → 0 by the disk form
                 // 1/(r² + P_s/π) so close objects can never gain energy.
@@ -376,6 +418,7 @@ void Impl::evaluateLink(Link& link) const {
                 kmin = std::min(kmin, kernel[j]);
                 kmax = std::max(kmax, kernel[j]);
                 sum += kernel[j] * v;
+                if (controlled) controlSum += control[j];
             }
         } else {
             for (int j = 0; j < batch; ++j) {
@@ -383,11 +426,21 @@ void Impl::evaluateLink(Link& link) const {
                 kmin = std::min(kmin, kernel[j]);
                 kmax = std::max(kmax, kernel[j]);
                 sum += kernel[j] * tau;
+                if (controlled) controlSum += control[j];
             }
         }
     }
     }
-    const double mean = sum / total;
+    double mean = sum / total;
+    if (controlled) {
+        constexpr int kControlPoints = 32;
+        double g = 0;
+        for (int m = 0; m < kControlPoints; ++m) {
+            const double u1 = rng.uniform(), u2 = rng.uniform();
+            g += unoccluded(sampleElement(refIndex(r), u1, u2, (m + rng.uniform()) / kControlPoints));
+        }
+        mean = std::max(0.0, mean - controlSum / total + g / kControlPoints);
+    }
     link.transfer = float(mean);
     double spread = kmax > 0 ? (kmax - kmin) / (kmax + kmin) : 0;
     if (blockedCount > 0 && blockedCount < total) spread += 0.5;  // partial visibility
