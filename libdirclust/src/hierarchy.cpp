@@ -583,6 +583,27 @@ void Impl::buildClusters() {
     clusterTangent.assign(size_t(clusterOrder + 1), 0.0);
     for (int l = 0; l <= clusterOrder; ++l)
         clusterTangent[size_t(l)] = tangentSphereCoefficient(l) * shWindowFactor(options.shWindow, l, clusterOrder);
+    // Ringing of the truncated clamped cosine: its most negative value over directions,
+    // relative to its value along the normal. A cluster's I(ω) is a sum of such lobes, so
+    // where a bright member's ringing cancels dimmer members' light, the true intensity may
+    // exceed max(0, I(ω)) by up to clusterRinging · Σ (B A/π) (the refinement oracle adds it).
+    {
+        // f(c) = Σ_l Â_l w_l (2l+1)/(4π) P_l(c), c = n·ω (addition theorem).
+        auto f = [&](double c) {
+            double sum = 0, pPrev = 0, p = 1;
+            for (int l = 0; l <= clusterOrder; ++l) {
+                sum += clusterTangent[size_t(l)] * (2 * l + 1) / (4 * kPi) * p;
+                const double next = ((2 * l + 1) * c * p - l * pPrev) / (l + 1);
+                pPrev = p;
+                p = next;
+            }
+            return sum;
+        };
+        double lowest = 0;
+        for (int k = 0; k <= 2000; ++k) lowest = std::min(lowest, f(-1 + 2 * double(k) / 2000));
+        const double peak = f(1);
+        clusterRinging = peak > 0 ? -lowest / peak : 0;
+    }
     clusterProjectedArea.assign(clusters.size() * n, 0.0);
     // Intensity order per cluster: the largest of the base order and its glossy content's.
     clusterIntensityOrder.assign(clusters.size(), clusterOrder);

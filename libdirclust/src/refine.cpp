@@ -47,7 +47,16 @@ bool Impl::needsRefinement(const Link& l, double threshold) const {
         const Element& er = elements[refIndex(r)];
         estimate = es.radiosity.maxComponent() * l.transfer * er.area * rho;
     } else {
-        estimate = intensity(s, w, false).maxComponent() * l.transfer * projectedArea(r, -w) * rho;
+        double is = intensity(s, w, false).maxComponent();
+        // A cluster's truncated I(ω) can hide its dimmer members' light under a bright
+        // member's ringing (an emitter's lobe cancelling the reflectors beside it): the
+        // oracle uses the bound max(0, I) + ringing · Σ BA/π, so such a link is refined
+        // until the members are apart (a closed room lost 17% of its light otherwise).
+        if (refKind(s) == NodeKind::Cluster) is += clusterRinging * intensityBound(s).maxComponent();
+        // The same for a receiving cluster's projected area (Σ A max(0, n·ω), truncated).
+        double pr = projectedArea(r, -w);
+        if (refKind(r) == NodeKind::Cluster) pr += clusterRinging * areaOf(r);
+        estimate = is * l.transfer * pr * rho;
     }
     bool refine = estimate > threshold;
     if (!refine && refKind(s) == NodeKind::Light && canSubdivide(r)) {

@@ -119,6 +119,7 @@ struct Impl {
     std::vector<double> clusterStored;         ///< StoredIncoming: 3 × shCount per cluster (surface)
     std::vector<double> clusterStoredLight;    ///< StoredIncoming: from point lights
     std::vector<double> clusterTangent;        ///< Â_l w_l per band
+    double clusterRinging = 0;  ///< most negative truncated clamped cosine / its peak (≥ 0)
 
     // Glossy elements (DESIGN 2.7): per glossy material a BRDF transfer; per glossy element
     // (slot) the incident distribution D (surface and point-light parts, order of the

@@ -306,3 +306,30 @@ TEST(Solver, MemoryLimitStopsRefinementWithinTheLimit) {
     // Coarser links, the same energy balance: emitted = absorbed + escaped to round-off.
     EXPECT_LT(st.balanceRel, 1e-12);
 }
+
+// A closed room (4 m, one polygon per wall) around a box, lit by a lamp just under the
+// ceiling: the lamp and the box's top faces share a cluster. An order-2 cluster's I(ω) rings
+// negative behind the lamp's lobe and cancelled the box's reflected light there, and the
+// refinement oracle, reading that cancelled intensity, never split the cluster: 17.5% of the
+// emitted power went missing in a room that lets nothing out. The oracle now bounds the
+// hidden light by the ringing of the truncated cosine lobe.
+TEST(Solver, ClosedRoomKeepsTheLightOfAClusterThatHoldsAnEmitter) {
+    Scene scene;
+    const uint32_t wall = addMaterial(scene, "wall", Rgb(0.6));
+    const uint32_t box = addMaterial(scene, "box", Rgb(0.7));
+    const uint32_t lamp = addMaterial(scene, "lamp", Rgb(0.0), Rgb(10.0));
+    addBox(scene, "room", wall, {-2, -2, -2}, {2, 2, 2}, true);
+    addBox(scene, "box", box, {-0.4, -0.4, -0.4}, {0.4, 0.4, 0.4}, false);
+    addQuad(scene, "lamp", lamp, {-0.5, 1.99, -0.5}, {0.5, 1.99, -0.5}, {0.5, 1.99, 0.5}, {-0.5, 1.99, 0.5});
+    for (const Clustering c : {Clustering::Directional, Clustering::Isotropic, Clustering::None}) {
+        SolverOptions opt;
+        opt.clustering = c;
+        Solver solver(scene, opt);
+        solver.solve();
+        const SolverStats& s = solver.stats();
+        // Nothing escapes a closed room. What remains at the default ε is the cluster and
+        // point-to-polygon approximations and closure normalisation's over-correction,
+        // which gives all three modes about −3% here (no clustering too); 5% bounds it.
+        EXPECT_LT(std::abs(s.escaped) / s.emitted, 0.05) << toString(c) << ": escaped " << s.escaped << " of " << s.emitted;
+    }
+}
