@@ -23,25 +23,29 @@ inline NodeKind refKind(NodeRef r) { return NodeKind(r >> 30); }
 inline uint32_t refIndex(NodeRef r) { return r & 0x3FFFFFFFu; }
 
 struct Element {
-    std::array<Vec3, 4> corners{};
-    std::array<Vec2, 4> param{};
-    Vec3 center, normal;
-    double area = 0, radius = 0;
-    uint32_t object = 0, face = 0, material = 0;
+    // What the sweeps read and write for every element (the first 224 bytes: they are
+    // memory-bound on this array), then what refinement, sampling and output use.
+    Rgb radiosity;      ///< B
+    double area = 0;
+    Vec3 normal;
+    int32_t glossy = -1;  ///< slot in the glossy arrays (Phong material), or -1 (diffuse)
     uint32_t parent = kNone, firstChild = kNone;
-    uint32_t cluster = kNone;  ///< leaf cluster holding this element's root
-    uint32_t level = 0, levelFace = 0;  ///< explicit hierarchy position (subdivision surfaces)
     uint8_t count = 3, childCount = 0, depth = 0;
     bool back = false;  ///< back side of a two-sided face
-    Rgb rho, emitted;   ///< reflectance, emitted radiosity Be = π Le
-    Rgb radiosity;      ///< B
+    float closure = 1;       ///< normalisation factor of the approximate (non-exact) surface part
+    float closureExact = 1;  ///< and of the exact part (1 unless the approximate part is absent)
+    uint32_t cluster = kNone;  ///< leaf cluster holding this element's root
     Rgb gatheredExact;   ///< irradiance gathered this sweep through exact element links
     Rgb gatheredSurface, gatheredLight;  ///< through the other links from surfaces / point lights
     Rgb irradiance;     ///< total irradiance after push (leaves)
-    float closure = 1;       ///< normalisation factor of the approximate (non-exact) surface part
-    float closureExact = 1;  ///< and of the exact part (1 unless the approximate part is absent)
+    Rgb rho, emitted;   ///< reflectance, emitted radiosity Be = π Le
+    std::array<Vec3, 4> corners{};
+    std::array<Vec2, 4> param{};
+    Vec3 center;
+    double radius = 0;
+    uint32_t object = 0, face = 0, material = 0;
+    uint32_t level = 0, levelFace = 0;  ///< explicit hierarchy position (subdivision surfaces)
     bool closed = false;
-    int32_t glossy = -1;  ///< slot in the glossy arrays (Phong material), or -1 (diffuse)
     /// A coarse element of an explicit hierarchy (subdivision surface) stands for its finest
     /// descendants, fineBegin..fineEnd in Impl::fineSurfaces[object]: area, normal and
     /// centre above are theirs (total, area-weighted), and its sample points lie on them.
