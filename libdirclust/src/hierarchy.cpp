@@ -299,7 +299,9 @@ void Impl::subdivideElement(uint32_t index) {
     if (elements[index].childCount > 0) return;
     const Element parent = elements[index];
     const Object& object = scene.objects[parent.object];
-    std::vector<Element> children;
+    // Reused between calls (refinement splits serially): no allocation per split.
+    static thread_local std::vector<Element> children;
+    children.clear();
     if (!object.levels.empty() && parent.level < object.levels.size()) {
         const FaceLevel& level = object.levels[parent.level];
         for (uint32_t f = 0; f < level.faces.size(); ++f) {
