@@ -13,7 +13,8 @@
 #             bench/results/quick/ (ignored by git) so the committed figures stay as they are.
 # Environment: BUILD_DIR (default build), RESULTS_DIR (default bench/results, or
 # bench/results/quick with --quick), SWEEP_MAX (default 1000000; 1000 with --quick),
-# SWEEP_EPSILON (1e-3), PAPER_RUNS (3; 1 with --quick), BENCH_FILTER (regex, default all).
+# SWEEP_EPSILON (1e-3), PAPER_RUNS (3; 1 with --quick), PAPER_TABLE_SKIP (e.g. "cubes:none",
+# 227 s a run), BENCH_FILTER (regex, default all).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -38,7 +39,7 @@ else
   RESULTS_DIR="${RESULTS_DIR:-bench/results}"
   SWEEP_MAX="${SWEEP_MAX:-1000000}"
   PAPER_RUNS="${PAPER_RUNS:-3}"
-  PAPER_SKIP=""
+  PAPER_SKIP="${PAPER_TABLE_SKIP:-}"
   MIN_TIME=()
   MODE=full
 fi
