@@ -524,7 +524,7 @@ void BM_VisibilityOccluded(benchmark::State& state) {
         benchmark::DoNotOptimize(blocked.data());
     }
     state.SetItemsProcessed(int64_t(state.iterations()) * int64_t(count));
-    state.SetLabel("dirclust::Visibility (NONE HIGH, all threads for the build)");
+    state.SetLabel("dirclust::Visibility (NONE MEDIUM, all threads for the build)");
     size_t b = 0;
     for (uint8_t v : blocked) b += v;
     state.counters["blocked_fraction"] = double(b) / double(count);
