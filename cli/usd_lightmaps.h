@@ -20,14 +20,16 @@ namespace dirclust::cli {
 /// the .usda is written beside the lightmaps folder) gets that file and the UVs the bake
 /// used (lightmapUvs with the same `options`); every object gets per-vertex displayColor,
 /// B/π in the working space (the lightmap texels are in options.colorSpace).
-/// Throws dirclust::Error as lightmapUvs does.
+/// Throws dirclust::Error as lightmapUvs does. `field`, when given, must be the
+/// RadiosityField of this scene and solution with options.reconstruct.
 inline io::UsdExtras usdLightmapExtras(const Scene& scene, const Solution& solution,
                                        const io::LightmapOptions& options,
-                                       const std::vector<std::string>& lightmapFiles) {
+                                       const std::vector<std::string>& lightmapFiles,
+                                       const RadiosityField* field = nullptr) {
     io::UsdExtras extras;
     extras.objects.resize(scene.objects.size());
     const std::vector<std::string> stems = io::lightmapFileStems(scene);
-    std::vector<std::vector<Rgb>> colors = io::vertexRadiance(scene, solution, options.reconstruct);
+    std::vector<std::vector<Rgb>> colors = io::vertexRadiance(scene, solution, options.reconstruct, field);
     for (uint32_t o = 0; o < scene.objects.size(); ++o) {
         io::UsdObjectExtras& e = extras.objects[o];
         e.vertexColors = std::move(colors[o]);

@@ -1,11 +1,15 @@
 // Lightmap UVs (input or generated charts + shelf packing), baking and writing.
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <exception>
 #include <map>
 #include <numeric>
+#include <optional>
 #include <set>
 #include <tuple>
 
@@ -180,29 +184,51 @@ double closestOnTriangle(const Tri2& t, const Vec2& q, double* l) {
 }
 
 // Area of the unit texel square [x,x+1]×[y,y+1] inside triangle t (Sutherland–Hodgman).
+// Fixed-size buffers: called for every texel near a triangle, so no heap allocation. Each
+// clip emits at most two vertices per input vertex (a sign change plus the vertex), so the
+// square's 4 corners grow to at most 32 after the three edges, whatever the rounding.
 double coverage(const Tri2& t, int x, int y) {
-    std::vector<Vec2> poly = {{double(x), double(y)}, {x + 1.0, double(y)}, {x + 1.0, y + 1.0}, {double(x), y + 1.0}};
+    struct Pt {  // no default member initialisers: the buffers stay uninitialised
+        double u, v;
+    };
+    const Pt corners[4] = {{double(x), double(y)}, {x + 1.0, double(y)}, {x + 1.0, y + 1.0}, {double(x), y + 1.0}};
     const double orient = (t.p[1].u - t.p[0].u) * (t.p[2].v - t.p[0].v) - (t.p[2].u - t.p[0].u) * (t.p[1].v - t.p[0].v);
     const double sign = orient > 0 ? 1.0 : -1.0;
-    std::vector<Vec2> next;
-    for (int k = 0; k < 3 && !poly.empty(); ++k) {
+    // Whole square inside (every corner on the inner side of every edge, by the test the
+    // clipping uses): clipping would keep the four corners, whose shoelace area is exactly
+    // 1 (integer coordinates), so return that without clipping.
+    bool inside = true;
+    for (int k = 0; k < 3 && inside; ++k) {
         const Vec2 a = t.p[k], b = t.p[(k + 1) % 3];
-        auto side = [&](const Vec2& q) { return sign * ((b.u - a.u) * (q.v - a.v) - (b.v - a.v) * (q.u - a.u)); };
-        next.clear();
-        for (size_t i = 0; i < poly.size(); ++i) {
-            const Vec2 p = poly[i], q = poly[(i + 1) % poly.size()];
+        for (int i = 0; i < 4 && inside; ++i)
+            inside = sign * ((b.u - a.u) * (corners[i].v - a.v) - (b.v - a.v) * (corners[i].u - a.u)) >= 0;
+    }
+    if (inside) return 1.0;
+    constexpr size_t kCap = 32;
+    Pt bufA[kCap], bufB[kCap];
+    Pt* poly = bufA;
+    Pt* next = bufB;
+    size_t n = 4;
+    for (int i = 0; i < 4; ++i) poly[i] = corners[i];
+    for (int k = 0; k < 3 && n > 0; ++k) {
+        const Vec2 a = t.p[k], b = t.p[(k + 1) % 3];
+        auto side = [&](const Pt& q) { return sign * ((b.u - a.u) * (q.v - a.v) - (b.v - a.v) * (q.u - a.u)); };
+        size_t m = 0;
+        for (size_t i = 0; i < n; ++i) {
+            const Pt p = poly[i], q = poly[(i + 1) % n];
             const double sp = side(p), sq = side(q);
-            if (sp >= 0) next.push_back(p);
+            if (sp >= 0) next[m++] = p;
             if ((sp >= 0) != (sq >= 0)) {
                 const double r = sp / (sp - sq);
-                next.push_back({p.u + r * (q.u - p.u), p.v + r * (q.v - p.v)});
+                next[m++] = {p.u + r * (q.u - p.u), p.v + r * (q.v - p.v)};
             }
         }
-        poly.swap(next);
+        std::swap(poly, next);
+        n = m;
     }
     double area = 0;
-    for (size_t i = 0; i < poly.size(); ++i) {
-        const Vec2 p = poly[i], q = poly[(i + 1) % poly.size()];
+    for (size_t i = 0; i < n; ++i) {
+        const Pt p = poly[i], q = poly[(i + 1) % n];
         area += p.u * q.v - q.u * p.v;
     }
     return 0.5 * std::abs(area);
@@ -416,13 +442,38 @@ Lightmap bakeLightmap(const Scene& scene, const RadiosityField& field,
             }
             const int ix0 = std::max(0, int(std::floor(x0 - 1))), ix1 = std::min(W - 1, int(std::ceil(x1 + 1)));
             const int iy0 = std::max(0, int(std::floor(y0 - 1))), iy1 = std::min(H - 1, int(std::ceil(y1 + 1)));
+            // Edge lines with unit normals pointing inside: a texel centre that is not inside
+            // (by the barycentric test closestOnTriangle starts with) and lies farther than
+            // edgeReach outside one of these lines is farther than that from every point of
+            // the triangle, so closestOnTriangle would reject it too: it is skipped without
+            // the edge distances (the margin covers rounding).
+            const double orient = (t.p[1].u - t.p[0].u) * (t.p[2].v - t.p[0].v) -
+                                  (t.p[2].u - t.p[0].u) * (t.p[1].v - t.p[0].v);
+            double nu[3], nv[3], off[3];
+            for (int k = 0; k < 3; ++k) {
+                const Vec2 a = t.p[k], b = t.p[(k + 1) % 3];
+                const double ex = b.u - a.u, ey = b.v - a.v;
+                const double len = std::sqrt(ex * ex + ey * ey);
+                const double sgn = orient > 0 ? 1.0 : -1.0;
+                nu[k] = len > 0 ? -sgn * ey / len : 0;
+                nv[k] = len > 0 ? sgn * ex / len : 0;
+                off[k] = nu[k] * a.u + nv[k] * a.v;
+            }
+            const double rejectBeyond = edgeReach + 1e-6;
             for (int y = iy0; y <= iy1; ++y)
                 for (int x = ix0; x <= ix1; ++x) {
                     const size_t i = size_t(y) * size_t(W) + size_t(x);
                     const Vec2 c{x + 0.5, y + 0.5};
                     double l[3];
-                    const double d = closestOnTriangle(t, c, l);
-                    if (d > edgeReach) continue;
+                    double d = 0;
+                    if (!(barycentric(t, c, l) && l[0] >= 0 && l[1] >= 0 && l[2] >= 0)) {
+                        if (nu[0] * c.u + nv[0] * c.v - off[0] < -rejectBeyond ||
+                            nu[1] * c.u + nv[1] * c.v - off[1] < -rejectBeyond ||
+                            nu[2] * c.u + nv[2] * c.v - off[2] < -rejectBeyond)
+                            continue;
+                        d = closestOnTriangle(t, c, l);
+                        if (d > edgeReach) continue;
+                    }
                     lm.texelArea[i] += float(coverage(t, x, y) * perTexel);
                     if (d >= samples[i].distance) continue;
                     samples[i].face = f;
@@ -491,57 +542,108 @@ Lightmap bakeLightmap(const Scene& scene, const RadiosityField& field,
     return lm;
 }
 
+namespace {
+
+// Bakes, converts and writes one object's lightmap (EXR, and PNG preview); returns the
+// relative paths written, EXR first. Reads only shared const state, so objects run in
+// parallel; every file depends on its own object only.
+std::vector<std::string> writeObjectLightmap(const OutputStage& stage, const Scene& scene,
+                                             const RadiosityField& field, const ElementField* shField,
+                                             const LightmapColor& color, uint32_t o,
+                                             const std::string& stem, const LightmapOptions& options) {
+    std::vector<std::string> written;
+    Lightmap lm = bakeLightmap(scene, field, shField, o, options);
+    const size_t nt = size_t(lm.width) * size_t(lm.height);
+    std::vector<ExrChannel> channels;
+    const char* names[3] = {"R", "G", "B"};
+    {
+        std::vector<float> rgb = lm.radiance;
+        color.toOutput(rgb.data(), nt);
+        for (int c = 0; c < 3; ++c) {
+            ExrChannel ch{names[c], std::vector<float>(nt)};
+            for (size_t i = 0; i < nt; ++i) ch.values[i] = rgb[i * 3 + size_t(c)];
+            channels.push_back(std::move(ch));
+        }
+    }
+    if (shField) {
+        const char* layers[4] = {"sh.Y00", "sh.Y1m1", "sh.Y10", "sh.Y11"};
+        std::vector<float> coeff(nt * 3);
+        for (int k = 0; k < 4; ++k) {
+            for (size_t i = 0; i < nt; ++i)
+                for (int c = 0; c < 3; ++c) coeff[i * 3 + size_t(c)] = lm.sh1[i * 12 + size_t(k * 3 + c)];
+            color.toOutput(coeff.data(), nt);
+            for (int c = 0; c < 3; ++c) {
+                ExrChannel ch{std::string(layers[k]) + "." + names[c], std::vector<float>(nt)};
+                for (size_t i = 0; i < nt; ++i) ch.values[i] = coeff[i * 3 + size_t(c)];
+                channels.push_back(std::move(ch));
+            }
+        }
+    }
+    const std::string rel = "lightmaps/" + stem + ".exr";
+    writeExrChannels(stage.path(rel), lm.width, lm.height, channels, options.halfFloat,
+                     color.chromaticities());
+    written.push_back(rel);
+    channels.clear();
+    if (options.preview) {
+        std::vector<uint8_t> png(nt * 3);
+        color.toDisplay8(lm.radiance.data(), nt, png.data());
+        const std::string prel = "lightmaps/" + stem + ".png";
+        writePngRgb8(stage.path(prel), lm.width, lm.height, png);
+        written.push_back(prel);
+    }
+    return written;
+}
+
+}  // namespace
+
 std::vector<std::string> writeLightmaps(const OutputStage& stage, const Scene& scene,
-                                        const Solution& solution, const LightmapOptions& options) {
+                                        const Solution& solution, const LightmapOptions& options,
+                                        const RadiosityField* sharedField) {
     options.validate();
     const LightmapColor color(options);
-    const RadiosityField field(scene, solution, options.reconstruct);
+    std::optional<RadiosityField> ownField;
+    if (!sharedField) ownField.emplace(scene, solution, options.reconstruct);
+    const RadiosityField& field = sharedField ? *sharedField : *ownField;
     std::optional<ElementField> shField;
     if (options.directionalSh1) shField.emplace(makeIncidentSh1Field(scene, solution, options.reconstruct));
     std::vector<bool> hasLeaves(scene.objects.size(), false);
     for (const SolutionElement& e : solution.elements)
         if (e.object < hasLeaves.size()) hasLeaves[e.object] = true;
     const std::vector<std::string> stems = lightmapFileStems(scene);
-    std::vector<std::string> written;
-    for (uint32_t o = 0; o < scene.objects.size(); ++o) {
-        if (!hasLeaves[o]) continue;
-        Lightmap lm = bakeLightmap(scene, field, shField ? &*shField : nullptr, o, options);
-        const size_t nt = size_t(lm.width) * size_t(lm.height);
-        std::vector<float> rgb = lm.radiance;
-        color.toOutput(rgb.data(), nt);
-        std::vector<ExrChannel> channels;
-        const char* names[3] = {"R", "G", "B"};
-        for (int c = 0; c < 3; ++c) {
-            ExrChannel ch{names[c], std::vector<float>(nt)};
-            for (size_t i = 0; i < nt; ++i) ch.values[i] = rgb[i * 3 + size_t(c)];
-            channels.push_back(std::move(ch));
-        }
-        if (shField) {
-            const char* layers[4] = {"sh.Y00", "sh.Y1m1", "sh.Y10", "sh.Y11"};
-            for (int k = 0; k < 4; ++k) {
-                std::vector<float> coeff(nt * 3);
-                for (size_t i = 0; i < nt; ++i)
-                    for (int c = 0; c < 3; ++c) coeff[i * 3 + size_t(c)] = lm.sh1[i * 12 + size_t(k * 3 + c)];
-                color.toOutput(coeff.data(), nt);
-                for (int c = 0; c < 3; ++c) {
-                    ExrChannel ch{std::string(layers[k]) + "." + names[c], std::vector<float>(nt)};
-                    for (size_t i = 0; i < nt; ++i) ch.values[i] = coeff[i * 3 + size_t(c)];
-                    channels.push_back(std::move(ch));
+    std::vector<uint32_t> objects;
+    for (uint32_t o = 0; o < scene.objects.size(); ++o)
+        if (hasLeaves[o]) objects.push_back(o);
+    if (objects.empty()) return {};
+    (void)stage.path("lightmaps/" + stems[objects.front()] + ".exr");  // creates lightmaps/ once
+
+    // One task per object (the bake parallelises over rows inside it). Isolation keeps a
+    // thread waiting inside one object's bake from picking up another whole object, so at
+    // most one lightmap per thread is in memory. Failures: the error of the first failing
+    // object (in object order) is rethrown, whatever the scheduling; objects after a known
+    // failure are skipped.
+    std::vector<std::vector<std::string>> perObject(objects.size());
+    std::vector<std::exception_ptr> errors(objects.size());
+    std::atomic<size_t> firstError{objects.size()};
+    const ElementField* sh = shField ? &*shField : nullptr;
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, objects.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t k = r.begin(); k < r.end(); ++k) {
+            if (k > firstError.load()) continue;
+            try {
+                tbb::this_task_arena::isolate([&] {
+                    perObject[k] = writeObjectLightmap(stage, scene, field, sh, color, objects[k],
+                                                       stems[objects[k]], options);
+                });
+            } catch (...) {
+                errors[k] = std::current_exception();
+                size_t current = firstError.load();
+                while (k < current && !firstError.compare_exchange_weak(current, k)) {
                 }
             }
         }
-        const std::string rel = "lightmaps/" + stems[o] + ".exr";
-        writeExrChannels(stage.path(rel), lm.width, lm.height, channels, options.halfFloat,
-                         color.chromaticities());
-        written.push_back(rel);
-        if (options.preview) {
-            std::vector<uint8_t> png(nt * 3);
-            color.toDisplay8(lm.radiance.data(), nt, png.data());
-            const std::string prel = "lightmaps/" + stems[o] + ".png";
-            writePngRgb8(stage.path(prel), lm.width, lm.height, png);
-            written.push_back(prel);
-        }
-    }
+    });
+    if (firstError.load() < objects.size()) std::rethrow_exception(errors[firstError.load()]);
+    std::vector<std::string> written;
+    for (const auto& files : perObject) written.insert(written.end(), files.begin(), files.end());
     return written;
 }
 

@@ -7,6 +7,9 @@
 #include <OpenEXR/ImfStandardAttributes.h>
 #include <Imath/half.h>
 
+#include <zlib.h>
+
+#include <algorithm>
 #include <fstream>
 
 #include "dirclust/error.h"
@@ -59,32 +62,17 @@ void writeExrChannels(const std::filesystem::path& file, int width, int height,
 
 namespace {
 
-uint32_t crc32(const uint8_t* data, size_t n, uint32_t crc = 0) {
-    static uint32_t table[256];
-    static bool init = [] {
-        for (uint32_t i = 0; i < 256; ++i) {
-            uint32_t c = i;
-            for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-            table[i] = c;
-        }
-        return true;
-    }();
-    (void)init;
-    crc = ~crc;
-    for (size_t i = 0; i < n; ++i) crc = table[(crc ^ data[i]) & 0xFF] ^ (crc >> 8);
-    return ~crc;
-}
-
 void be32(std::string& s, uint32_t v) {
     for (int i = 3; i >= 0; --i) s.push_back(char((v >> (8 * i)) & 0xFF));
 }
 
+// Appends a PNG chunk: length, type, data, CRC-32 of type and data (zlib's crc32).
 void chunk(std::string& png, const char* type, const std::string& data) {
     be32(png, uint32_t(data.size()));
-    std::string body(type, 4);
-    body += data;
-    png += body;
-    be32(png, crc32(reinterpret_cast<const uint8_t*>(body.data()), body.size()));
+    const size_t body = png.size();
+    png.append(type, 4);
+    png += data;
+    be32(png, uint32_t(crc32_z(0, reinterpret_cast<const Bytef*>(png.data() + body), png.size() - body)));
 }
 
 }  // namespace
@@ -100,8 +88,9 @@ void writePngRgb8(const std::filesystem::path& file, int width, int height,
         raw.append(reinterpret_cast<const char*>(rgb.data()) + size_t(y) * size_t(width) * 3,
                    size_t(width) * 3);
     }
-    // zlib stream of stored (uncompressed) deflate blocks.
+    // zlib stream of stored (uncompressed) deflate blocks; its checksum is zlib's adler32.
     std::string z;
+    z.reserve(raw.size() + 5 * (raw.size() / 65535 + 1) + 6);
     z.push_back(char(0x78));
     z.push_back(char(0x01));
     size_t pos = 0;
@@ -116,14 +105,10 @@ void writePngRgb8(const std::filesystem::path& file, int width, int height,
         z.append(raw, pos, len);
         pos += len;
     } while (pos < raw.size());
-    uint32_t a = 1, b = 0;
-    for (unsigned char c : raw) {
-        a = (a + c) % 65521;
-        b = (b + a) % 65521;
-    }
-    be32(z, (b << 16) | a);
+    be32(z, uint32_t(adler32_z(1, reinterpret_cast<const Bytef*>(raw.data()), raw.size())));
 
     std::string png("\x89PNG\r\n\x1a\n", 8);
+    png.reserve(8 + 25 + 12 + z.size() + 12);
     std::string ihdr;
     be32(ihdr, uint32_t(width));
     be32(ihdr, uint32_t(height));
@@ -132,7 +117,7 @@ void writePngRgb8(const std::filesystem::path& file, int width, int height,
     chunk(png, "IDAT", z);
     chunk(png, "IEND", "");
     std::ofstream out(file, std::ios::binary);
-    out << png;
+    out.write(png.data(), std::streamsize(png.size()));
     out.close();
     if (!out) throw Error(file.string() + ": writing PNG failed");
 }

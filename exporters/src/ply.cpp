@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <map>
+#include <optional>
 #include <tuple>
 
 #include "dirclust/error.h"
@@ -27,8 +28,10 @@ float srgbEncode(double v) {
 }  // namespace
 
 void writePly(const std::filesystem::path& file, const Scene& scene, const Solution& solution,
-              const PlyOptions& options) {
-    const RadiosityField field(scene, solution, options.reconstruct);
+              const PlyOptions& options, const RadiosityField* sharedField) {
+    std::optional<RadiosityField> ownField;
+    if (!sharedField) ownField.emplace(scene, solution, options.reconstruct);
+    const RadiosityField& field = sharedField ? *sharedField : *ownField;
     PlyMesh mesh;
     using Key = std::tuple<uint32_t, double, double, double, double, double, double>;
     std::map<Key, PlyMesh::VertexHandle> welded;

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <locale>
 #include <map>
+#include <optional>
 #include <sstream>
 #include <tuple>
 
@@ -112,9 +113,12 @@ Camera defaultCamera(const Scene& scene) {
     return c;
 }
 
-std::string povBakedScene(const Scene& scene, const Solution& solution, const PovOptions& options) {
+std::string povBakedScene(const Scene& scene, const Solution& solution, const PovOptions& options,
+                          const RadiosityField* sharedField) {
     options.validate();
-    const RadiosityField field(scene, solution, options.reconstruct);
+    std::optional<RadiosityField> ownField;
+    if (!sharedField) ownField.emplace(scene, solution, options.reconstruct);
+    const RadiosityField& field = sharedField ? *sharedField : *ownField;
     PovWriter w;
     auto& o = w.out();
     header(w, scene, "scene.pov (the dirclust solution baked into vertex colours)");
@@ -272,8 +276,8 @@ std::string povPhysicalScene(const Scene& scene, const PovOptions& options) {
 }
 
 void writePovScenes(const OutputStage& stage, const Scene& scene, const Solution& solution,
-                    const PovOptions& options) {
-    stage.writeText("scene.pov", povBakedScene(scene, solution, options));
+                    const PovOptions& options, const RadiosityField* field) {
+    stage.writeText("scene.pov", povBakedScene(scene, solution, options, field));
     stage.writeText("scene_physical.pov", povPhysicalScene(scene, options));
 }
 

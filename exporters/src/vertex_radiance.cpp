@@ -1,6 +1,7 @@
 #include "dirclust/io/vertex_radiance.h"
 
 #include <cmath>
+#include <optional>
 
 namespace dirclust::io {
 namespace {
@@ -18,8 +19,11 @@ Vec2 rootCornerParam(int count, int k) {
 }  // namespace
 
 std::vector<std::vector<Rgb>> vertexRadiance(const Scene& scene, const Solution& solution,
-                                             const ReconstructOptions& options) {
-    const RadiosityField field(scene, solution, options);
+                                             const ReconstructOptions& options,
+                                             const RadiosityField* sharedField) {
+    std::optional<RadiosityField> ownField;
+    if (!sharedField) ownField.emplace(scene, solution, options);
+    const RadiosityField& field = sharedField ? *sharedField : *ownField;
     std::vector<std::vector<Rgb>> sum(scene.objects.size());
     std::vector<std::vector<int>> count(scene.objects.size());
     for (size_t o = 0; o < scene.objects.size(); ++o) {

@@ -666,6 +666,19 @@ PolygonMesh readPolygonMesh(const std::filesystem::path& path, MeshTopology topo
             else if (c == '#') comment = true;
             if (comment) c = ' ';
         }
+        // OpenMesh takes the first line as the header and reads the counts after it, so
+        // put the keyword alone on the first line, as scanOff read it: blank lines before
+        // it are dropped and counts on the keyword's line move to the next. Otherwise
+        // OpenMesh reads its counts from the wrong place, and a failed read leaves them
+        // uninitialised: it then reserved gigabytes and took seconds to minutes
+        // (tests/data/fuzz-regressions/fuzz_mesh-4.bin starts with a blank line).
+        const char* const kBlank = " \t\r\n\v\f";
+        const size_t keyword = input.find_first_not_of(kBlank);
+        if (keyword != std::string::npos) {
+            const size_t end = input.find_first_of(kBlank, keyword);
+            input = input.substr(keyword, end - keyword) + "\n" +
+                    (end == std::string::npos ? std::string() : input.substr(end));
+        }
     }
 
     OmMesh mesh;

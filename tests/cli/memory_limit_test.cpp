@@ -12,6 +12,18 @@
 namespace dirclust::clitest {
 namespace {
 
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kAddressSanitizer = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+constexpr bool kAddressSanitizer = true;
+#else
+constexpr bool kAddressSanitizer = false;
+#endif
+#else
+constexpr bool kAddressSanitizer = false;
+#endif
+
 const fs::path kCubes = fs::path(DIRCLUST_SOURCE_DIR) / "examples" / "cubes" / "scene.json";
 
 nlohmann::json solveReport(const fs::path& out, const std::vector<std::string>& extra, RunResult* result = nullptr) {
@@ -38,7 +50,10 @@ TEST(MemoryLimit, StopsRefinementBelowTheLimitWithAValidSolution) {
     EXPECT_TRUE(capped["limits"]["memory_limited"].get<bool>()) << capped["limits"].dump();
     EXPECT_EQ(capped["stop_reason"], "memory limit");
     EXPECT_EQ(capped["limits"]["max_memory_bytes"].get<uint64_t>(), limit);
-    EXPECT_LE(capped["memory_bytes"]["peak_rss"].get<double>(), double(limit)) << capped["memory_bytes"].dump();
+    // Under AddressSanitizer the process's RSS also holds ASan's shadow memory, redzones and
+    // its 256 MB free quarantine, none of which the limit can account for.
+    if (!kAddressSanitizer)
+        EXPECT_LE(capped["memory_bytes"]["peak_rss"].get<double>(), double(limit)) << capped["memory_bytes"].dump();
     EXPECT_LT(capped["hierarchy"]["links"].get<uint64_t>(), linksFree);
     EXPECT_NE(r.err.find("memory limit"), std::string::npos) << r.describe();
 

@@ -7,10 +7,12 @@
 #include <OpenEXR/ImfInputFile.h>
 #include <OpenEXR/ImfStandardAttributes.h>
 #include <gtest/gtest.h>
+#include <tbb/global_control.h>
 
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <map>
 
 #include "dirclust/error.h"
@@ -354,6 +356,56 @@ TEST(Lightmap, ErrorsNameTheProblem) {
     ::setenv("OCIO", "/nonexistent/config.ocio", 1);
     expectLightmapError(options, room.solution, room.scene, "$OCIO=/nonexistent/config.ocio");
     ::unsetenv("OCIO");
+}
+
+std::string fileBytes(const fs::path& file) {
+    std::ifstream in(file, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+// Objects are baked and written in parallel: the files must not depend on the thread count,
+// and a failure must name the first failing object whatever the scheduling.
+TEST(Lightmap, FilesAreByteIdenticalAcrossThreadCountsAndErrorsComeInObjectOrder) {
+    const test::RoomScene room = test::makeRoom();
+    io::LightmapOptions options;
+    options.maxSize = 48;
+    options.directionalSh1 = false;
+    fs::path one, all;
+    {
+        tbb::global_control limit(tbb::global_control::max_allowed_parallelism, 1);
+        one = writeAll(room.scene, room.solution, options, "threads1");
+    }
+    {
+        tbb::global_control limit(tbb::global_control::max_allowed_parallelism, 4);
+        all = writeAll(room.scene, room.solution, options, "threads4");
+    }
+    size_t files = 0;
+    for (const std::string& stem : io::lightmapFileStems(room.scene))
+        for (const char* ext : {".exr", ".png"}) {
+            const std::string a = fileBytes(one / "lightmaps" / (stem + ext));
+            ASSERT_FALSE(a.empty()) << stem << ext;
+            EXPECT_EQ(a, fileBytes(all / "lightmaps" / (stem + ext))) << stem << ext;
+            ++files;
+        }
+    EXPECT_EQ(files, 2 * room.scene.objects.size());
+    fs::remove_all(one);
+    fs::remove_all(all);
+
+    // Every object's atlas is too large: the first object's error is the one reported.
+    options.texelsPerUnit = 1e7;
+    for (int run = 0; run < 4; ++run) {
+        const fs::path dir = fs::temp_directory_path() / "dirclust_lightmap_test_order";
+        fs::remove_all(dir);
+        try {
+            io::OutputStage stage(dir);
+            io::writeLightmaps(stage, room.scene, room.solution, options);
+            FAIL() << "no error";
+        } catch (const Error& e) {
+            EXPECT_NE(std::string(e.what()).find("lightmap of " + room.scene.objects[0].name + ":"),
+                      std::string::npos) << e.what();
+        }
+        fs::remove_all(dir);
+    }
 }
 
 }  // namespace

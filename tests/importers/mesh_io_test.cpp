@@ -131,6 +131,19 @@ TEST(MeshIo, PlyOffStlTetrahedra) {
     expectTetrahedron(kData / "tetrahedron.stl");
 }
 
+// OpenMesh takes the first line as the header: blank lines or comments before the keyword,
+// or the counts on the keyword's line, used to make it read the counts from the wrong
+// place (and then reserve for uninitialised ones: fuzz_mesh-4 took seconds to minutes).
+TEST(MeshIo, OffHeaderAfterBlankLinesOrWithCountsOnItsLine) {
+    const std::string body = "0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n";
+    TempDir dir;
+    expectTetrahedron(dir.write("blank.off", "\n\n  \nOFF\n4 4 0\n" + body));
+    expectTetrahedron(dir.write("comment.off", "# a tetrahedron\n\nOFF # header\n4 4 0\n" + body));
+    expectTetrahedron(dir.write("counts.off", "OFF 4 4 0\n" + body));
+    expectTetrahedron(dir.write("crlf.off", "\r\nOFF\r\n4 4 0\r\n0 0 0\r\n1 0 0\r\n0 1 0\r\n0 0 1\r\n"
+                                            "3 0 2 1\r\n3 0 1 3\r\n3 0 3 2\r\n3 1 2 3\r\n"));
+}
+
 TEST(MeshIo, BinaryStlTetrahedron) {
     TempDir dir;
     const fs::path file = dir.write("tet.stl", binaryStl({{0, 0, 0, 0, 1, 0, 1, 0, 0},

@@ -148,13 +148,19 @@ void writeExrChannels(const std::filesystem::path& file, int width, int height,
                       const std::vector<ExrChannel>& channels, bool halfFloat,
                       const std::optional<std::array<float, 8>>& chromaticities);
 
-/// Writes an 8-bit RGB PNG (stored deflate blocks, no compression library needed).
+/// Writes an 8-bit RGB PNG (stored, i.e. uncompressed, deflate blocks; zlib only computes
+/// the checksums).
 void writePngRgb8(const std::filesystem::path& file, int width, int height,
                   const std::vector<uint8_t>& rgb);
 
 /// Writes lightmaps/NAME.exr (+ NAME.png) for every object with leaves, through `stage`.
-/// Returns the relative paths written.
+/// Returns the relative paths written (per object in Scene::objects order, EXR then PNG).
+/// Objects are baked and written in parallel (TBB); every file depends only on its own
+/// object, so the files are byte-identical whatever the thread count. On failure, throws
+/// the error of the first failing object in object order. `field`, when given, must be the
+/// RadiosityField of this scene and solution with options.reconstruct (exports share one).
 std::vector<std::string> writeLightmaps(const OutputStage& stage, const Scene& scene,
-                                        const Solution& solution, const LightmapOptions& options);
+                                        const Solution& solution, const LightmapOptions& options,
+                                        const RadiosityField* field = nullptr);
 
 }  // namespace dirclust::io

@@ -24,8 +24,9 @@ struct PlyOptions {
 };
 
 /// Writes `file` (through a temporary name and a rename). Throws dirclust::Error naming the
-/// file when OpenMesh cannot write it.
+/// file when OpenMesh cannot write it. `field`, when given, must be the RadiosityField of
+/// this scene and solution with options.reconstruct (exports share one).
 void writePly(const std::filesystem::path& file, const Scene& scene, const Solution& solution,
-              const PlyOptions& options = {});
+              const PlyOptions& options = {}, const RadiosityField* field = nullptr);
 
 }  // namespace dirclust::io

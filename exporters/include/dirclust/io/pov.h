@@ -55,13 +55,15 @@ struct PovOptions {
 /// (world), far enough to see the whole box, vfov 40°.
 Camera defaultCamera(const Scene& scene);
 
-/// The text of scene.pov.
-std::string povBakedScene(const Scene& scene, const Solution& solution, const PovOptions& options = {});
+/// The text of scene.pov. `field`, when given, must be the RadiosityField of this scene and
+/// solution with options.reconstruct (exports share one instead of each building it).
+std::string povBakedScene(const Scene& scene, const Solution& solution, const PovOptions& options = {},
+                          const RadiosityField* field = nullptr);
 /// The text of scene_physical.pov.
 std::string povPhysicalScene(const Scene& scene, const PovOptions& options = {});
 
-/// Writes scene.pov and scene_physical.pov through `stage`.
+/// Writes scene.pov and scene_physical.pov through `stage` (`field` as for povBakedScene).
 void writePovScenes(const OutputStage& stage, const Scene& scene, const Solution& solution,
-                    const PovOptions& options = {});
+                    const PovOptions& options = {}, const RadiosityField* field = nullptr);
 
 }  // namespace dirclust::io

@@ -15,8 +15,10 @@ namespace dirclust::io {
 /// position of the smooth reconstruction at that face corner (RadiosityField::cornerRadiosity
 /// of the leaf holding the corner). Faces on both sides of a crease are averaged, as vertex
 /// colours must be. Positions no face with leaves uses are 0. Throws what RadiosityField
-/// throws for a solution that does not fit the scene.
+/// throws for a solution that does not fit the scene. `field`, when given, must be the
+/// RadiosityField of this scene and solution with `options` (exports share one).
 std::vector<std::vector<Rgb>> vertexRadiance(const Scene& scene, const Solution& solution,
-                                             const ReconstructOptions& options = {});
+                                             const ReconstructOptions& options = {},
+                                             const RadiosityField* field = nullptr);
 
 }  // namespace dirclust::io
