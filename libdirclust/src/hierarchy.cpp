@@ -221,6 +221,12 @@ void Impl::buildElements() {
     glossyQuadrature.resize(size_t(maxGlossyOrder + 1));
     for (int o = 0; o <= maxGlossyOrder; ++o) glossyQuadrature[size_t(o)] = std::make_unique<ShQuadrature>(4 * o + 4);
     buildFineSurfaces();
+    fineSurfaceBytes = 0;
+    for (const FineSurface& fs : fineSurfaces) {
+        fineSurfaceBytes += fs.face.capacity() * sizeof(uint32_t) + fs.areaPrefix.capacity() * sizeof(double);
+        for (const auto& v : fs.begin) fineSurfaceBytes += v.capacity() * sizeof(uint32_t);
+        for (const auto& v : fs.end) fineSurfaceBytes += v.capacity() * sizeof(uint32_t);
+    }
     for (uint32_t o = 0; o < scene.objects.size(); ++o) {
         const Object& object = scene.objects[o];
         const Material& m = scene.materials.at(object.material);

@@ -108,7 +108,7 @@ size_t Impl::bytesAfterSplit(size_t linkCount) const {
                                  clusterStoredLight.capacity() + clusterImax.capacity() + rootAreaPrefix.capacity()) *
                                     sizeof(double);
     const size_t embreeBytes = visibility ? size_t(visibility->bytes()) : 0;
-    return clusterBytes + glossyBytes + embreeBytes + grown(elements.size(), elements.capacity(), 4, sizeof(Element)) +
+    return clusterBytes + glossyBytes + embreeBytes + fineSurfaceBytes + grown(elements.size(), elements.capacity(), 4, sizeof(Element)) +
            elements.size() * (sizeof(uint32_t) + options.outputBytesPerLeaf) +
            (linkCount + 4) * (2 * sizeof(Link) + sizeof(std::array<double, 3>) + sizeof(std::array<float, 4>) +
                                2 * sizeof(uint32_t));

@@ -236,6 +236,7 @@ struct Impl {
     double elapsed() const;
 
     std::vector<FineSurface> fineSurfaces;  ///< per object; empty for objects without levels
+    size_t fineSurfaceBytes = 0;            ///< what fineSurfaces holds (memory estimate)
 };
 
 }  // namespace dirclust::detail
