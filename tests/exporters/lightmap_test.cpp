@@ -150,10 +150,11 @@ TEST(Lightmap, NoLightLeaksAcrossCharts) {
     const io::Lightmap lm = io::bakeLightmap(scene, field, nullptr, l, options);
     for (size_t i = 0; i < lm.state.size(); ++i) {
         const float v = lm.radiance[i * 3];
-        if (lm.state[i] == io::TexelState::Covered || lm.state[i] == io::TexelState::Edge)
+        if (lm.state[i] == io::TexelState::Covered || lm.state[i] == io::TexelState::Edge) {
             ASSERT_TRUE(std::abs(v - 1 / kPi) < 1e-6 || std::abs(v - 5 / kPi) < 1e-6) << i << " " << v;
-        else if (lm.state[i] == io::TexelState::Dilated)
+        } else if (lm.state[i] == io::TexelState::Dilated) {
             ASSERT_TRUE(v >= 1 / kPi - 1e-6 && v <= 5 / kPi + 1e-6);
+        }
     }
 }
 
