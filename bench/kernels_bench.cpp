@@ -36,29 +36,18 @@ namespace {
 using namespace dirclust;
 using namespace dirclust::detail;
 
-/// SplitMix64, seeded: the same random directions and segments in every run.
-struct Rng {
-    uint64_t state;
-    explicit Rng(uint64_t seed) : state(seed) {}
-    uint64_t next() {
-        uint64_t z = (state += 0x9E3779B97F4A7C15ull);
-        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-        return z ^ (z >> 31);
-    }
-    double uniform() { return double(next() >> 11) * (1.0 / 9007199254740992.0); }
-    Vec3 direction() {
-        const double z = 1 - 2 * uniform(), phi = 2 * kPi * uniform();
-        const double r = std::sqrt(std::max(0.0, 1 - z * z));
-        return {r * std::cos(phi), r * std::sin(phi), z};
-    }
-};
+/// A uniformly random direction from the solver's generator (the same ones in every run).
+Vec3 randomDirection(Rng& rng) {
+    const double z = 1 - 2 * rng.uniform(), phi = 2 * kPi * rng.uniform();
+    const double r = std::sqrt(std::max(0.0, 1 - z * z));
+    return {r * std::cos(phi), r * std::sin(phi), z};
+}
 
 const std::vector<Vec3>& randomDirections() {
     static const std::vector<Vec3> directions = [] {
         Rng rng(12345);
         std::vector<Vec3> d(4096);
-        for (Vec3& w : d) w = rng.direction();
+        for (Vec3& w : d) w = randomDirection(rng);
         return d;
     }();
     return directions;
@@ -87,32 +76,15 @@ SolverOptions sceneOptions(const Scene& scene, int shOrder) {
     return opt;
 }
 
-/// Replicates Solver::solve up to a refined, swept state (solver.cpp is the reference):
-/// frame, elements, clusters and their SH pools, emitted power, Embree visibility, cluster
-/// intensities; with `refine`, BF refinement from epsilonStartFactor·ε down to ε with four
-/// gather–push–pull sweeps per pass (no extrapolation, no convergence test). The closure
-/// probes (a file-local function of solver.cpp) are not run: no receiver is marked closed,
-/// so computeClosure leaves every closure factor at 1. Uses, beyond the stable members,
-/// chooseFrame, lightPower/emittedPower, pullClusters, collectLeaves, sortLinks,
-/// computeClosure and gather.
+/// Solver::solve up to a refined, swept state: Impl::build (frame, elements, clusters and
+/// their SH pools, emitted power, Embree, closure probes, cluster intensities), then with
+/// `refine` BF refinement from epsilonStartFactor·ε down to ε with four gather–push–pull
+/// sweeps per pass (no extrapolation, no convergence test, no settling criterion).
 std::unique_ptr<Impl> buildImpl(const Scene& scene, const SolverOptions& options, bool refine) {
     auto impl = std::make_unique<Impl>(scene, options);
     Impl& d = *impl;
     d.start = 0;  // refinePass checks elapsed() only against a deadline, and none is given
-    d.chooseFrame();
-    d.buildElements();
-    d.buildClusters();
-    d.lightPower.clear();
-    Rgb emitted;
-    for (uint32_t r : d.roots) emitted += d.elements[r].emitted * d.elements[r].area;
-    for (const Light& l : d.lights) {
-        const Rgb p = lightPower(l);
-        d.lightPower.push_back(p.maxComponent());
-        emitted += p;
-    }
-    d.emittedPower = emitted.maxComponent();
-    d.visibility = std::make_unique<Visibility>(d.scene, d.worldOrigin, d.worldScale);
-    d.pullClusters(false);
+    d.build();
     if (!refine) return impl;
     d.initialLinks();
     double eps = options.epsilon * std::max(1.0, options.epsilonStartFactor);
@@ -319,18 +291,10 @@ const RayFixture& rayFixture() {
     static const RayFixture fixture = [] {
         const Scene& scene = benchScene();
         RayFixture f;
-        Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
-        for (const Object& o : scene.objects)
-            for (const Vec3& p : o.positions) {
-                lo = vmin(lo, p);
-                hi = vmax(hi, p);
-            }
-        for (const Light& l : scene.lights) {
-            lo = vmin(lo, l.position);
-            hi = vmax(hi, l.position);
-        }
-        f.origin = lo;
-        f.scale = length(hi - lo) > 0 ? length(hi - lo) : 1.0;
+        // The solver's own normalised frame (Impl::chooseFrame).
+        const Impl& frame = builtImpl(2);
+        f.origin = frame.worldOrigin;
+        f.scale = frame.worldScale;
         for (const Object& o : scene.objects) {
             const uint32_t base = uint32_t(f.vertices.size() / 3);
             for (const Vec3& p : o.positions) {

@@ -79,14 +79,8 @@ double now() {
 /// Probes whether a root element sees a closed environment: all of a set of stratified,
 /// cosine-distributed rays from points on it hit a surface.
 bool seesClosedEnvironment(const Impl& impl, const Element& e, int probes, uint64_t seed) {
-    uint64_t state = seed;
-    auto uniform = [&] {
-        uint64_t z = (state += 0x9E3779B97F4A7C15ull);
-        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-        z ^= z >> 31;
-        return double(z >> 11) * (1.0 / 9007199254740992.0);
-    };
+    Rng rng(seed);
+    auto uniform = [&] { return rng.uniform(); };
     Vec3 t, b;
     orthonormalBasis(e.normal, t, b);
     const int side = std::max(1, int(std::sqrt(double(probes))));
@@ -136,6 +130,33 @@ bool seesClosedEnvironment(const Impl& impl, const Element& e, int probes, uint6
 
 }  // namespace
 
+void Impl::build() {
+    chooseFrame();
+    buildElements();
+    buildClusters();
+    lightPower.clear();
+    Rgb emitted;
+    for (uint32_t r : roots) emitted += elements[r].emitted * elements[r].area;
+    for (const Light& l : lights) {
+        const Rgb p = dirclust::lightPower(l);
+        lightPower.push_back(p.maxComponent());
+        emitted += p;
+    }
+    emittedTotal = emitted;
+    emittedPower = emitted.maxComponent();
+    visibility = std::make_unique<Visibility>(scene, worldOrigin, worldScale);
+    if (options.closureNormalisation) {
+        tbb::parallel_for(size_t(0), roots.size(), [&](size_t i) {
+            Element& e = elements[roots[i]];
+            // A coarse subdivision root stands for its finest faces, each of which would get
+            // its own probes as a flat face: it is closed only if all of them would be.
+            const int probes = options.closureProbes * (e.fineBegin != kNone ? int(std::min<uint32_t>(e.fineEnd - e.fineBegin, 16)) : 1);
+            e.closed = seesClosedEnvironment(*this, e, probes, options.seed * 7919 + i);
+        });
+    }
+    pullClusters(false);
+}
+
 Solver::Solver(const Scene& scene, const SolverOptions& options)
     : m_impl(std::make_unique<Impl>(scene, options)) {
     options.validate();
@@ -161,40 +182,15 @@ void Solver::solve(const ProgressCallback& progress) {
     };
     const double budget = opt.timeBudgetSeconds;
 
-    // --- build
-    d.chooseFrame();
-    d.buildElements();
-    d.buildClusters();
-    d.lightPower.clear();
-    d.emittedPower = 0;
-    Rgb emitted;
-    for (uint32_t r : d.roots) emitted += d.elements[r].emitted * d.elements[r].area;
-    for (const Light& l : d.lights) {
-        const Rgb p = lightPower(l);
-        d.lightPower.push_back(p.maxComponent());
-        emitted += p;
-    }
-    d.emittedPower = emitted.maxComponent();
-    d.visibility = std::make_unique<Visibility>(d.scene, d.worldOrigin, d.worldScale);
-    if (opt.closureNormalisation) {
-        tbb::parallel_for(size_t(0), d.roots.size(), [&](size_t i) {
-            Element& e = d.elements[d.roots[i]];
-            // A coarse subdivision root stands for its finest faces, each of which would get
-            // its own probes as a flat face: it is closed only if all of them would be.
-            const int probes = opt.closureProbes * (e.fineBegin != kNone ? int(std::min<uint32_t>(e.fineEnd - e.fineBegin, 16)) : 1);
-            e.closed = seesClosedEnvironment(d, e, probes, opt.seed * 7919 + i);
-        });
-    }
-    d.pullClusters(false);
+    d.build();
     d.stats.timeBuild = d.elapsed();
     if (!report("build", 1)) return;
 
     const double refineDeadline = budget > 0 ? 0.6 * budget : 0;
     d.initialLinks();
-    if (opt.maxMemoryBytes > 0 && d.bytesAfterSplit(d.links.size()) > opt.maxMemoryBytes)
-        throw Error("memory limit: the unrefined hierarchy of this scene needs about " +
-                    std::to_string(d.bytesAfterSplit(d.links.size())) + " bytes, more than the " +
-                    std::to_string(opt.maxMemoryBytes) + " bytes the solver may use");
+    if (const size_t needed = d.bytesAfterSplit(d.links.size()); opt.maxMemoryBytes > 0 && needed > opt.maxMemoryBytes)
+        throw Error("memory limit: the unrefined hierarchy of this scene needs about " + std::to_string(needed) +
+                    " bytes, more than the " + std::to_string(opt.maxMemoryBytes) + " bytes the solver may use");
     double eps = opt.epsilon * std::max(1.0, opt.epsilonStartFactor);
     std::vector<Rgb> previous;
     int iterations = 0;
@@ -363,7 +359,7 @@ void Solver::solve(const ProgressCallback& progress) {
     outgoing += lightOut;
     // Powers were computed in the normalised frame: areas scale by worldScale².
     const double powerScale = d.worldScale * d.worldScale;
-    s.emitted = emitted.sum() * powerScale;
+    s.emitted = d.emittedTotal.sum() * powerScale;
     s.absorbed = absorbed.sum() * powerScale;
     s.escaped = (outgoing - received).sum() * powerScale;
     s.balanceRel = s.emitted > 0 ? std::abs(s.emitted - s.absorbed - s.escaped) / s.emitted : 0;

@@ -22,6 +22,20 @@ inline NodeRef makeRef(NodeKind kind, uint32_t index) { return (uint32_t(kind) <
 inline NodeKind refKind(NodeRef r) { return NodeKind(r >> 30); }
 inline uint32_t refIndex(NodeRef r) { return r & 0x3FFFFFFFu; }
 
+/// SplitMix64: a counter-based generator, so each link's (and each probe set's) random
+/// numbers depend only on its identity and the seed, not on thread scheduling.
+struct Rng {
+    uint64_t state;
+    explicit Rng(uint64_t seed) : state(seed) {}
+    uint64_t next() {
+        uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+        return z ^ (z >> 31);
+    }
+    double uniform() { return double(next() >> 11) * (1.0 / 9007199254740992.0); }
+};
+
 struct Element {
     // What the sweeps read and write for every element (the first 224 bytes: they are
     // memory-bound on this array), then what refinement, sampling and output use.
@@ -178,7 +192,11 @@ struct Impl {
     }
     Vec3 toWorld(const Vec3& p) const { return p * worldScale + worldOrigin; }
     void chooseFrame();
+    /// Frame, elements, clusters, emitted power, Embree, closure probes and the first
+    /// cluster pull: everything before refinement (solver.cpp).
+    void build();
     double emittedPower = 0;
+    Rgb emittedTotal;  ///< emitted power per channel (surfaces and lights, local frame)
     double start = 0;
 
     Impl(const Scene& s, const SolverOptions& o) : scene(s), options(o) {}

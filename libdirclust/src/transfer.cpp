@@ -11,20 +11,6 @@ namespace dirclust::detail {
 
 namespace {
 
-/// SplitMix64: a counter-based generator, so each link's random numbers depend only on
-/// the link's identity and the seed (not on thread scheduling).
-struct Rng {
-    uint64_t state;
-    explicit Rng(uint64_t seed) : state(seed) {}
-    uint64_t next() {
-        uint64_t z = (state += 0x9E3779B97F4A7C15ull);
-        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-        return z ^ (z >> 31);
-    }
-    double uniform() { return double(next() >> 11) * (1.0 / 9007199254740992.0); }
-};
-
 /// Parameter t in [0,1] at which the segment o + t·d (o inside the box) leaves the box.
 double segmentExit(const Vec3& o, const Vec3& d, const Vec3& lo, const Vec3& hi) {
     double t = 1;
