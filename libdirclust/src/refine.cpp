@@ -45,7 +45,7 @@ bool Impl::needsRefinement(const Link& l, double threshold) const {
     if (l.kind == LinkKind::Exact) {
         const Element& es = elements[refIndex(s)];
         const Element& er = elements[refIndex(r)];
-        estimate = es.radiosity.maxComponent() * l.transfer * er.area * rho;
+        estimate = es.radiosity.maxComponent() * l.oracle * er.area * rho;
     } else {
         double is = intensity(s, w, false).maxComponent();
         // A cluster's truncated I(ω) can hide its dimmer members' light under a bright
@@ -56,7 +56,7 @@ bool Impl::needsRefinement(const Link& l, double threshold) const {
         // The same for a receiving cluster's projected area (Σ A max(0, n·ω), truncated).
         double pr = projectedArea(r, -w);
         if (refKind(r) == NodeKind::Cluster) pr += clusterRinging * areaOf(r);
-        estimate = is * l.transfer * pr * rho;
+        estimate = is * l.oracle * pr * rho;
     }
     bool refine = estimate > threshold;
     if (!refine && refKind(s) == NodeKind::Light && canSubdivide(r)) {
@@ -201,7 +201,8 @@ bool Impl::refinePass(double epsilon, double deadline) {
                 Link c;
                 c.source = splitSource ? child : s;
                 c.receiver = splitSource ? r : child;
-                c.boosted = l.partial || l.boosted;
+                c.boosted = l.partial() || l.boosted;
+                c.visible = l.visible;
                 if (c.source == c.receiver && refKind(c.source) == NodeKind::Element) continue;
                 next.push_back(c);
             }

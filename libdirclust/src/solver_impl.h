@@ -108,10 +108,18 @@ struct Link {
     float transfer = 0;          ///< Exact: form factor F (E = F·B); Intensity: G (E⊥ = I·G)
     std::array<float, 3> direction{};  ///< unit, source → receiver
     float spread = 0;            ///< relative spread of the kernel over sample pairs
+    /// What the refinement oracle uses in place of `transfer`, independent of the samples
+    /// that estimated it (deciding on a link's own noisy estimate keeps the links that
+    /// drew low and replaces the ones that drew high, a bias towards dark): the unoccluded
+    /// kernel over other sample points, times the visible fraction of the parent link.
+    float oracle = 0;
     LinkKind kind = LinkKind::Intensity;
     bool evaluated = false;
-    bool partial = false;  ///< some but not all visibility samples were blocked
     bool boosted = false;  ///< refined from a partially visible link: more rays
+    /// Visible fraction in 1/255: before evaluation the parent link's (255 for the first
+    /// links), after it the link's own.
+    uint8_t visible = 255;
+    bool partial() const { return visible > 0 && visible < 255; }  ///< some samples blocked, not all
 };
 
 struct Impl {

@@ -1,6 +1,7 @@
 // Transfer between two objects (surface elements, clusters, point lights): radiant
 // intensity, projected area, the link's form factor and its visibility.
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include "dirclust/form_factor.h"
@@ -26,6 +27,62 @@ uint64_t hashLink(uint64_t seed, NodeRef s, NodeRef r) {
     rng.next();
     return rng.next();
 }
+
+/// Draws the roots of a cluster in proportion to their projected area toward `facing`
+/// (A·max(0, n·facing)): from a table over the roots in a small cluster, by rejection from
+/// area sampling in a large one. Not a cluster: nothing to draw.
+class RootSampler {
+public:
+    RootSampler(const Impl& impl, NodeRef node, const Vec3& facing) : impl_(impl), facing_(facing) {
+        if (refKind(node) != NodeKind::Cluster) return;
+        cluster_ = refIndex(node);
+        const Cluster& c = impl.clusters[cluster_];
+        if (c.rootEnd - c.rootBegin > kTabulated) return;
+        double acc = 0;
+        for (uint32_t k = c.rootBegin; k < c.rootEnd; ++k) {
+            const Element& e = impl.elements[impl.rootOrder[k]];
+            acc += e.area * std::max(0.0, dot(e.normal, facing));
+            cdf_[k - c.rootBegin] = acc;
+        }
+        if (acc > 0) tabulated_ = c.rootEnd - c.rootBegin;
+    }
+    /// A root; `u` is used for the table (stratified by the caller) or the first draw.
+    uint32_t root(double u, Rng& rng) const {
+        const Cluster& c = impl_.clusters[cluster_];
+        if (tabulated_ > 0) {
+            const double target = u * cdf_[tabulated_ - 1];
+            uint32_t k = 0;
+            while (k + 1 < tabulated_ && cdf_[k] <= target) ++k;
+            return impl_.rootOrder[c.rootBegin + k];
+        }
+        const NodeRef node = makeRef(NodeKind::Cluster, cluster_);
+        uint32_t root = impl_.sampledRoot(node, u);
+        for (int attempt = 0; attempt < 16; ++attempt) {
+            if (rng.uniform() < std::max(0.0, dot(impl_.elements[root].normal, facing_))) break;
+            root = impl_.sampledRoot(node, rng.uniform());
+        }
+        return root;
+    }
+    /// A point on `root`. A coarse subdivision root: on its finest faces, in proportion to
+    /// their projected area too (by rejection), as the flat finest mesh's roots would be.
+    SurfaceSample point(uint32_t root, double u1, double u2, Rng& rng) const {
+        if (!impl_.hasFine(root)) return impl_.sampleElement(root, u1, u2, 0);
+        SurfaceSample x = impl_.sampleElement(root, u1, u2, rng.uniform());
+        for (int attempt = 0; attempt < 16; ++attempt) {
+            if (rng.uniform() < std::max(0.0, dot(x.normal, facing_))) break;
+            x = impl_.sampleElement(root, u1, u2, rng.uniform());
+        }
+        return x;
+    }
+
+private:
+    static constexpr uint32_t kTabulated = 32;
+    const Impl& impl_;
+    Vec3 facing_;
+    uint32_t cluster_ = kNone;
+    double cdf_[kTabulated];
+    uint32_t tabulated_ = 0;
+};
 
 }  // namespace
 
@@ -236,57 +293,37 @@ void Impl::evaluateLink(Link& link) const {
     // radiosity however close the receiver is.
     const double sourceArea = projectedArea(s, dir);
     const double scale = sceneDiagonal;
-    // Receiver points in a cluster are drawn in proportion to each surface's projected area
-    // toward the source (area sampling accepted with probability max(0, −n·ω)): the visible
-    // fraction then weighs surfaces as P_r(−ω) does, so the power the link delivers,
-    // E⊥·V·P_r(−ω), counts surfaces hidden inside the receiver once, and surfaces facing
-    // away do not shadow the rest.
-    // The object a sample lies on, for the ray mask (a subdivision object's coarse elements
-    // lie inside its limit surface and must not be shadowed by it).
-    // In a small receiver cluster the distribution is tabulated once per link (a CDF over its
-    // roots) and sampled with the stratified u3; in a large one, by rejection.
-    constexpr uint32_t kTabulated = 32;
-    double cdf[kTabulated];
-    uint32_t tabulated = 0;
-    if (refKind(r) == NodeKind::Cluster) {
-        const Cluster& c = clusters[refIndex(r)];
-        if (c.rootEnd - c.rootBegin <= kTabulated) {
-            double acc = 0;
-            for (uint32_t k = c.rootBegin; k < c.rootEnd; ++k) {
-                const Element& e = elements[rootOrder[k]];
-                acc += e.area * std::max(0.0, -dot(e.normal, dir));
-                cdf[k - c.rootBegin] = acc;
-            }
-            if (acc > 0) tabulated = c.rootEnd - c.rootBegin;
-        }
-    }
+    // Points in a cluster are drawn in proportion to each surface's projected area toward
+    // the other end, on both sides of the link (area sampling accepted with probability
+    // T_n(±ω)). On the receiver side the visible fraction then weighs surfaces as P_r(−ω)
+    // does, so the power the link delivers, E⊥·V·P_r(−ω), counts surfaces hidden inside the
+    // receiver once, and surfaces facing away do not shadow the rest. On the source side
+    // the points are where I_s(ω) comes from (the surfaces facing the receiver), so the
+    // mean of 1/r² is taken over them: with points spread over the whole source, two cubes
+    // a gap of 0.6 sides apart exchanged 0.19 of the light where the exact face-to-face
+    // form factor is 0.36, and `cubes` lost a quarter of its interreflected light.
+    RootSampler receiverRoots(*this, r, -dir), sourceRoots(*this, s, dir);
+    // The object a receiver sample lies on, for the ray mask (a subdivision object's coarse
+    // elements lie inside its limit surface and must not be shadowed by it).
     uint32_t sampleObject = kNone;
-    auto sampleReceiver = [&](double u1, double u2, double u3) -> SurfaceSample {
+    auto sampleReceiver = [&](double u1, double u2, double u3, Rng& g) -> SurfaceSample {
         sampleObject = kNone;
         if (refKind(r) != NodeKind::Cluster) return sampleElement(refIndex(r), u1, u2, u3);
-        uint32_t root;
-        if (tabulated > 0) {
-            const double target = u3 * cdf[tabulated - 1];
-            uint32_t k = 0;
-            while (k + 1 < tabulated && cdf[k] <= target) ++k;
-            root = rootOrder[clusters[refIndex(r)].rootBegin + k];
-        } else {
-            root = sampledRoot(r, u3);
-            for (int attempt = 0; attempt < 16; ++attempt) {
-                if (rng.uniform() < std::max(0.0, -dot(elements[root].normal, dir))) break;
-                root = sampledRoot(r, rng.uniform());
-            }
-        }
+        const uint32_t root = receiverRoots.root(u3, g);
         sampleObject = elements[root].object;
-        if (!hasFine(root)) return sampleElement(root, u1, u2, 0);
-        // A coarse subdivision root: its finest face, in proportion to its projected area
-        // toward the source too (by rejection), as the flat finest mesh's roots would be.
-        SurfaceSample x = sampleElement(root, u1, u2, rng.uniform());
-        for (int attempt = 0; attempt < 16; ++attempt) {
-            if (rng.uniform() < std::max(0.0, -dot(x.normal, dir))) break;
-            x = sampleElement(root, u1, u2, rng.uniform());
+        return receiverRoots.point(root, u1, u2, g);
+    };
+    // A point on the source, its surface (none for a light) and the object it lies on.
+    uint32_t sourceObject = kNone;
+    auto sampleSource = [&](double u1, double u2, Rng& g) -> SurfaceSample {
+        sourceObject = kNone;
+        if (refKind(s) == NodeKind::Cluster) {
+            const uint32_t root = sourceRoots.root(g.uniform(), g);
+            sourceObject = elements[root].object;
+            return sourceRoots.point(root, u1, u2, g);
         }
-        return x;
+        if (refKind(s) == NodeKind::Element) return sampleElement(refIndex(s), u1, u2, g.uniform());
+        return {samplePoint(s, u1, u2, g.uniform()), Vec3(), kNone};
     };
     uint32_t mask = 0xFFFFFFFFu;
     if (refKind(s) == NodeKind::Element) mask &= Visibility::maskExcluding(scene, elements[refIndex(s)].object);
@@ -306,71 +343,85 @@ void Impl::evaluateLink(Link& link) const {
         const Element& es = elements[refIndex(s)];
         return dot(at.point - es.center, es.normal) > 0 ? pointToPolygonFormFactor(at.point, at.normal, es.corners.data(), es.count) : 0.0;
     };
+    // The kernel of one sample pair (x on the receiver, y on the source), unoccluded;
+    // `control`, when given, receives the control variate's value there.
+    auto kernelOf = [&](const SurfaceSample& xs, const SurfaceSample& ys, double* control) -> double {
+        const Vec3 x = xs.point;
+        if (exact) {
+            const Element& es = elements[refIndex(s)];
+            // The receiving point's own normal (a coarse subdivision element's points
+            // lie on its finest faces). A coarse subdivision source: the form factor of
+            // the finest face its sample point lies on, over the probability of drawing
+            // it (a/A), an unbiased estimate of the whole curved surface's.
+            const Vec3* poly = es.corners.data();
+            int polyCount = es.count;
+            Vec3 sc = es.center, sn = es.normal;
+            double weight = 1;
+            std::array<Vec3, 4> fineCorners;
+            if (ys.fine != kNone) {
+                const FineSurface& fs = fineSurfaces[es.object];
+                const FineFace f = fineFace(es.object, ys.fine, es.back);
+                fineCorners = f.corners;
+                poly = fineCorners.data();
+                polyCount = f.count;
+                sc = f.center;
+                sn = f.normal;
+                weight = (fs.areaPrefix[es.fineEnd] - fs.areaPrefix[es.fineBegin]) / fs.area(ys.fine);
+            }
+            // A one-sided source radiates only into the half-space in front of it: a
+            // receiving point behind its plane (a surface under another) gets nothing.
+            const double k = dot(x - sc, sn) > 0 ? weight * pointToPolygonFormFactor(x, xs.normal, poly, polyCount) : 0.0;
+            if (control) *control = poly == es.corners.data() ? k : unoccluded(xs);
+            return k;
+        }
+        // Point-to-point factor 1/r², bounded as r → 0 by the disk form
+        // 1/(r² + P_s/π) so close objects can never gain energy.
+        double k = 1.0 / (lengthSquared(x - ys.point) + sourceArea * kInvPi);
+        if (refKind(s) == NodeKind::Light && lights[refIndex(s)].type == LightType::Spot)
+            k *= spotProfile(lights[refIndex(s)], dot(lights[refIndex(s)].direction, normalize(x - ys.point)));
+        return k;
+    };
     int blockedCount = 0;
+    double tauSum = 0;
     // Links refined from a partially visible parent get four times the rays: partial
     // visibility is where the estimate is noisy. The decision uses the parent's samples,
     // not the link's own, so the estimate stays unbiased.
     const int total = (link.boosted ? 4 : 1) * n;
+    // Receiver and source points are jittered within strata (strata × strata cells of each
+    // end's parameter square; stratum centres would alias with regular occluders, such as a
+    // grid of cubes whose gaps line up with them). For the mean to be unbiased every sample
+    // pair must be distributed as the product of the two ends' distributions: sample k
+    // takes receiver cell (k + o_r) mod cells and source cell (π_s(k) + o_s) mod cells, and
+    // receiver root stratum π_u(k), with random offsets o and permutations π drawn per
+    // link. (With the same cell index on both ends, each receiver point was paired with the
+    // same part of the source and each root stratum with the same part of its root; and a
+    // ray count that is not a square, such as 8, never sampled the last cells.)
+    const int cells = strata * strata;
+    const int receiverOffset = int(rng.next() % uint64_t(cells)), sourceOffset = int(rng.next() % uint64_t(cells));
+    std::array<uint16_t, 4 * 1024> sourcePerm, rootPerm;
+    for (int k = 0; k < total; ++k) sourcePerm[size_t(k)] = rootPerm[size_t(k)] = uint16_t(k);
+    for (int k = total - 1; k > 0; --k) {
+        std::swap(sourcePerm[size_t(k)], sourcePerm[size_t(rng.next() % uint64_t(k + 1))]);
+        std::swap(rootPerm[size_t(k)], rootPerm[size_t(rng.next() % uint64_t(k + 1))]);
+    }
     {
     for (int base = 0; base < total; base += 64) {
         const int batch = std::min(64, total - base);
         for (int j = 0; j < batch; ++j) {
             const int k = base + j;
-            // Receiver and source points jittered within strata: an unbiased stratified
-            // estimate. (Stratum centres would alias with regular occluders, such as a grid
-            // of cubes whose gaps line up with them, and bias the visibility.)
-            const double su = ((k % strata) + rng.uniform()) / strata;
-            const double sv = (((k / strata) % strata) + rng.uniform()) / strata;
-            const double ju = ((k % strata) + rng.uniform()) / strata;
-            const double jv = (((k / strata) % strata) + rng.uniform()) / strata;
-            const SurfaceSample xs = sampleReceiver(su, sv, (k + rng.uniform()) / total);
+            const int rc = (k + receiverOffset) % cells, sc = (sourcePerm[size_t(k)] + sourceOffset) % cells;
+            const double su = ((rc % strata) + rng.uniform()) / strata;
+            const double sv = ((rc / strata) + rng.uniform()) / strata;
+            const double ju = ((sc % strata) + rng.uniform()) / strata;
+            const double jv = ((sc / strata) + rng.uniform()) / strata;
+            const SurfaceSample xs = sampleReceiver(su, sv, (rootPerm[size_t(k)] + rng.uniform()) / total, rng);
             const Vec3 x = xs.point;
             uint32_t segmentMask = mask;
             if (sampleObject != kNone) segmentMask &= Visibility::maskExcluding(scene, sampleObject);
-            Vec3 y;
-            SurfaceSample ys;
-            if (refKind(s) == NodeKind::Cluster) {
-                const uint32_t root = sampledRoot(s, rng.uniform());
-                segmentMask &= Visibility::maskExcluding(scene, elements[root].object);
-                y = sampleElement(root, ju, jv, hasFine(root) ? rng.uniform() : 0).point;
-            } else if (refKind(s) == NodeKind::Element) {
-                ys = sampleElement(refIndex(s), ju, jv, rng.uniform());
-                y = ys.point;
-            } else {
-                y = samplePoint(s, ju, jv, rng.uniform());
-            }
-            if (exact) {
-                const Element& es = elements[refIndex(s)];
-                // The receiving point's own normal (a coarse subdivision element's points
-                // lie on its finest faces). A coarse subdivision source: the form factor of
-                // the finest face its sample point lies on, over the probability of drawing
-                // it (a/A), an unbiased estimate of the whole curved surface's.
-                const Vec3* poly = es.corners.data();
-                int polyCount = es.count;
-                Vec3 sc = es.center, sn = es.normal;
-                double weight = 1;
-                std::array<Vec3, 4> fineCorners;
-                if (ys.fine != kNone) {
-                    const FineSurface& fs = fineSurfaces[es.object];
-                    const FineFace f = fineFace(es.object, ys.fine, es.back);
-                    fineCorners = f.corners;
-                    poly = fineCorners.data();
-                    polyCount = f.count;
-                    sc = f.center;
-                    sn = f.normal;
-                    weight = (fs.areaPrefix[es.fineEnd] - fs.areaPrefix[es.fineBegin]) / fs.area(ys.fine);
-                }
-                // A one-sided source radiates only into the half-space in front of it: a
-                // receiving point behind its plane (a surface under another) gets nothing.
-                kernel[j] = dot(x - sc, sn) > 0 ? weight * pointToPolygonFormFactor(x, xs.normal, poly, polyCount) : 0.0;
-                if (controlled) control[j] = poly == es.corners.data() ? kernel[j] : unoccluded(xs);
-            } else {
-                // Point-to-point factor 1/r², bounded as r → 0 by the disk form
-                // 1/(r² + P_s/π) so close objects can never gain energy.
-                kernel[j] = 1.0 / (lengthSquared(x - y) + sourceArea * kInvPi);
-                if (refKind(s) == NodeKind::Light && lights[refIndex(s)].type == LightType::Spot)
-                    kernel[j] *= spotProfile(lights[refIndex(s)], dot(lights[refIndex(s)].direction, normalize(x - y)));
-            }
+            const SurfaceSample ys = sampleSource(ju, jv, rng);
+            const Vec3 y = ys.point;
+            if (sourceObject != kNone) segmentMask &= Visibility::maskExcluding(scene, sourceObject);
+            kernel[j] = kernelOf(xs, ys, controlled ? &control[j] : nullptr);
             Segment& seg = segments[j];
             seg.origin = y;
             seg.direction = x - y;
@@ -384,9 +435,11 @@ void Impl::evaluateLink(Link& link) const {
             // cluster's intensity already counts only surfaces facing the receiver), or its
             // surfaces facing away would shadow the ones that radiate. The receiver side is
             // tested in full: clipping it too would deliver light to surfaces covered inside
-            // the receiver on top of the ones covering them, creating energy. (Sampling
-            // source points by intensity instead of clipping was measured as well: on
-            // `cubes` it halves the light reaching the ceiling against the reference.)
+            // the receiver on top of the ones covering them, creating energy. (Testing the
+            // source side too, with the points drawn by projected area as above, was
+            // measured: on `cubes` the block then loses 23% of its light and the ceiling
+            // gets half of the reference's, since the surfaces a dense cluster shows are not
+            // as bright as the ones it hides; on a 4×4×4 block it was 1.2 points better.)
             if (refKind(s) == NodeKind::Cluster) {
                 const Cluster& c = clusters[refIndex(s)];
                 t0 = std::max(t0, segmentExit(y, x - y, c.lo, c.hi));
@@ -409,6 +462,7 @@ void Impl::evaluateLink(Link& link) const {
         } else {
             for (int j = 0; j < batch; ++j) {
                 const double tau = transmittance(segments[j].origin, segments[j].origin + segments[j].direction, s, r);
+                tauSum += tau;
                 kmin = std::min(kmin, kernel[j]);
                 kmax = std::max(kmax, kernel[j]);
                 sum += kernel[j] * tau;
@@ -431,7 +485,24 @@ void Impl::evaluateLink(Link& link) const {
     double spread = kmax > 0 ? (kmax - kmin) / (kmax + kmin) : 0;
     if (blockedCount > 0 && blockedCount < total) spread += 0.5;  // partial visibility
     link.spread = float(std::min(1.0, spread));
-    link.partial = blockedCount > 0 && blockedCount < total;
+    // The oracle's transfer: the unoccluded kernel over n pairs drawn with another stream,
+    // times the parent's visible fraction; the decision to refine then cannot select on
+    // this link's own visibility or kernel samples.
+    {
+        Rng oracleRng(hashLink(options.seed ^ 0x9E3779B97F4A7C15ull, s, r));
+        double kernelSum = 0;
+        for (int k = 0; k < n; ++k) {
+            const SurfaceSample xs = sampleReceiver(oracleRng.uniform(), oracleRng.uniform(), (k + oracleRng.uniform()) / n, oracleRng);
+            const SurfaceSample ys = sampleSource(oracleRng.uniform(), oracleRng.uniform(), oracleRng);
+            kernelSum += kernelOf(xs, ys, nullptr);
+        }
+        link.oracle = float(kernelSum / n * (link.visible / 255.0));
+    }
+    const double visibleFraction = options.visibility == VisibilityMode::Rays ? 1.0 - double(blockedCount) / total : tauSum / total;
+    // Rounded, except that a partly visible link never reads as fully visible or blocked.
+    long q = std::lround(visibleFraction * 255);
+    if (blockedCount > 0 && blockedCount < total) q = std::clamp(q, 1L, 254L);
+    link.visible = uint8_t(std::clamp(q, 0L, 255L));
     link.evaluated = true;
 }
 

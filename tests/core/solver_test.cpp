@@ -333,3 +333,91 @@ TEST(Solver, ClosedRoomKeepsTheLightOfAClusterThatHoldsAnEmitter) {
         EXPECT_LT(std::abs(s.escaped) / s.emitted, 0.05) << toString(c) << ": escaped " << s.escaped << " of " << s.emitted;
     }
 }
+
+TEST(Solver, ClusterLinkBetweenNearbyCubesCarriesTheFaceToFaceFormFactor) {
+    // Two unit cubes 0.6 apart along x: the emitter (every face Be = 1, ρ = 0) and a
+    // receiver of low reflectance, so that the oracle keeps the one link between the two
+    // cube clusters. Only the receiver's −x face sees the emitter (its +x face), so that
+    // face's irradiance B/ρ is the form factor F between facing unit squares 0.6 apart.
+    const double gap = 0.6, rho = 0.01;
+    Scene scene;
+    const uint32_t lamp = addMaterial(scene, "lamp", Rgb(0), Rgb(1 / kPi));
+    const uint32_t dim = addMaterial(scene, "dim", Rgb(rho));
+    addBox(scene, "emitter", lamp, {-1, 0, 0}, {0, 1, 1}, false);
+    addBox(scene, "receiver", dim, {gap, 0, 0}, {gap + 1, 1, 1}, false);
+    SolverOptions opt;
+    opt.epsilon = 0.05;
+    opt.rays = 1024;  // the link's own sampling noise then stays near 1%
+    // A cube's projected area |x| + |y| + |z| has cubic symmetry, which order 2 cannot hold:
+    // its order-2 projection is the constant 1.5, so the link would carry 1.5× the face's
+    // intensity along an axis (measured: E = 0.426). At order 16 the projection is within a
+    // few percent of 1 along the axes.
+    opt.shOrder = 16;
+    opt.closureNormalisation = false;
+    Solver solver(scene, opt);
+    solver.solve();
+    ASSERT_GT(solver.stats().clusterLinks, 0u);
+    const Solution sol = solver.solution();
+    const double exact = parallelRectanglesFormFactor(1, 1, gap);
+    const double irradiance = objectRadiosity(scene, sol, "receiver_4") / rho;  // face 4: x = lo, facing −x
+    // The intensity form estimates E = I_s(ω)·mean[1/(r² + P_s/π)] over pairs of points on
+    // the facing surfaces; the disk bound makes that 5.2% less than the exact F at this gap
+    // (quadrature of the same mean). 8% covers it, the order-16 projection's few percent
+    // and the noise of 1024 pairs (~1%, 3σ); measured: 2.2% low.
+    // With source points spread over all six faces of the emitter, as before, the link
+    // carried 0.188, 47% less than F.
+    EXPECT_NEAR(irradiance, exact, 0.08 * exact) << "F " << exact;
+    for (int f : {0, 1, 2, 3, 5}) EXPECT_LT(objectRadiosity(scene, sol, "receiver_" + std::to_string(f)), 1e-3 * rho * exact) << f;
+}
+
+namespace {
+
+/// The Cornell box's floor (ρ = 0.5, one polygon) under its lamp, with the two blocks black
+/// and no walls: the floor's radiosity is half its direct irradiance, and the blocks' shadows
+/// make many of its links partially visible.
+Scene penumbraScene() {
+    Scene scene;
+    const uint32_t lamp = addMaterial(scene, "lamp", Rgb(0), Rgb(1 / kPi));
+    const uint32_t grey = addMaterial(scene, "grey", Rgb(0.5));
+    const uint32_t black = addMaterial(scene, "black", Rgb(0));
+    addQuad(scene, "floor", grey, {0, 0, 0}, {5.5, 0, 0}, {5.5, 5.6, 0}, {0, 5.6, 0});
+    addQuad(scene, "emitter", lamp, {2.13, 2.27, 5.48}, {2.13, 3.32, 5.48}, {3.43, 3.32, 5.48}, {3.43, 2.27, 5.48});
+    addBox(scene, "short_block", black, {1.3, 0.65, 0}, {2.9, 2.25, 1.65}, false);
+    addBox(scene, "tall_block", black, {2.65, 2.4, 0}, {4.25, 4.0, 3.3}, false);
+    return scene;
+}
+
+double floorRadiosity(const Scene& scene, int rays, uint64_t seed) {
+    SolverOptions opt;
+    opt.rays = rays;
+    opt.seed = seed;
+    Solver solver(scene, opt);
+    solver.solve();
+    return objectRadiosity(scene, solver.solution(), "floor");
+}
+
+}  // namespace
+
+TEST(Solver, FewVisibilityRaysGiveTheSameMeanAsMany) {
+    // A link's transfer is an unbiased estimate whatever its number of rays, so the mean
+    // over seeds of a 4-ray solve must match a 1024-ray solve. When the oracle decided on
+    // the link's own estimate, links whose rays happened to be blocked more were kept and
+    // the others refined away: this floor came out 3.9% dark at 4 rays.
+    const Scene scene = penumbraScene();
+    constexpr int kSeeds = 64;
+    double sum = 0, sum2 = 0;
+    for (int k = 0; k < kSeeds; ++k) {
+        const double b = floorRadiosity(scene, 4, 1000 + uint64_t(k));
+        sum += b;
+        sum2 += b * b;
+    }
+    const double mean = sum / kSeeds;
+    const double sigma = std::sqrt(std::max(0.0, sum2 / kSeeds - mean * mean) * kSeeds / (kSeeds - 1));
+    const double reference = floorRadiosity(scene, 1024, 7);
+    // 3σ of the difference: the 4-ray mean's standard error σ/√64, and the 1024-ray solve's
+    // own noise, at most σ/16 (stratified noise falls at least as 1/√rays). A floor of 0.2%
+    // of the mean stands in for σ if the seeds happen to agree closely. (Measured: σ is 3.6%
+    // of the mean, the tolerance 2.0%, the difference 0.3%; with the old oracle 3.9%.)
+    const double tolerance = 3 * std::max(sigma, 0.002 * mean) * (1 / std::sqrt(double(kSeeds)) + 1.0 / 16);
+    EXPECT_NEAR(mean, reference, tolerance) << "4-ray mean " << mean << " sigma " << sigma << ", 1024 rays " << reference;
+}
