@@ -329,7 +329,9 @@ void Impl::evaluateLink(Link& link) const {
     if (refKind(s) == NodeKind::Element) mask &= Visibility::maskExcluding(scene, elements[refIndex(s)].object);
     if (refKind(r) == NodeKind::Element) mask &= Visibility::maskExcluding(scene, elements[refIndex(r)].object);
     Segment segments[64];
-    double kernel[64];
+    double kernel[64], pairWeight[64];
+    // Exact links: the mean unoccluded form factor and the kernel-weighted visible fraction.
+    double unoccludedSum = 0, weightSum = 0, visibleWeight = 0;
     double sum = 0, kmin = 1e300, kmax = 0;
     // A coarse subdivision receiver is curved: the form factor varies over it with its
     // normal far more than over a flat face, and a few sample points would make a noisy
@@ -397,6 +399,7 @@ void Impl::evaluateLink(Link& link) const {
     // same part of the source and each root stratum with the same part of its root; and a
     // ray count that is not a square, such as 8, never sampled the last cells.)
     const int cells = strata * strata;
+    const double cellArea = exact ? elements[refIndex(s)].area / cells : 0.0;
     const int receiverOffset = int(rng.next() % uint64_t(cells)), sourceOffset = int(rng.next() % uint64_t(cells));
     std::array<uint16_t, 4 * 1024> sourcePerm, rootPerm;
     for (int k = 0; k < total; ++k) sourcePerm[size_t(k)] = rootPerm[size_t(k)] = uint16_t(k);
@@ -422,6 +425,14 @@ void Impl::evaluateLink(Link& link) const {
             const Vec3 y = ys.point;
             if (sourceObject != kNone) segmentMask &= Visibility::maskExcluding(scene, sourceObject);
             kernel[j] = kernelOf(xs, ys, controlled ? &control[j] : nullptr);
+            if (exact) {
+                // The pair's weight in the visible fraction: the point-to-point kernel
+                // cos θ_x cos θ_y / (π r² + a), in the disk form of a source cell's area a.
+                const Vec3 d = x - y;
+                const double r2 = lengthSquared(d);
+                const double cy = std::max(0.0, dot(ys.normal, d)), cx = std::max(0.0, -dot(xs.normal, d));
+                pairWeight[j] = r2 > 0 ? cx * cy / (r2 * (kPi * r2 + cellArea)) : 0.0;
+            }
             Segment& seg = segments[j];
             seg.origin = y;
             seg.direction = x - y;
@@ -457,6 +468,11 @@ void Impl::evaluateLink(Link& link) const {
                 kmin = std::min(kmin, kernel[j]);
                 kmax = std::max(kmax, kernel[j]);
                 sum += kernel[j] * v;
+                if (exact) {
+                    unoccludedSum += kernel[j];
+                    weightSum += pairWeight[j];
+                    visibleWeight += pairWeight[j] * v;
+                }
                 if (controlled) controlSum += control[j];
             }
         } else {
@@ -472,6 +488,15 @@ void Impl::evaluateLink(Link& link) const {
     }
     }
     double mean = sum / total;
+    // An exact link's transfer is mean F(x)·V over the receiver, F the unoccluded
+    // point-to-polygon factor. Taking V at one uniform source point per receiver point
+    // weighs the source's area evenly, where F weighs its near part more: under a large
+    // emitter whose near part a blocker hides, that gave 2.25× the exact irradiance (and the
+    // Cornell box's block sides 20-25% too little). The visible fraction is instead weighted
+    // by the point-to-point kernel over all pairs: a ratio estimator, exact when nothing is
+    // in the way, consistent as the rays grow. (Subdivision receivers keep their control
+    // variate, which needs the plain mean.)
+    if (exact && !controlled && weightSum > 0) mean = unoccludedSum / total * (visibleWeight / weightSum);
     if (controlled) {
         constexpr int kControlPoints = 32;
         double g = 0;

@@ -421,3 +421,35 @@ TEST(Solver, FewVisibilityRaysGiveTheSameMeanAsMany) {
     const double tolerance = 3 * std::max(sigma, 0.002 * mean) * (1 / std::sqrt(double(kSeeds)) + 1.0 / 16);
     EXPECT_NEAR(mean, reference, tolerance) << "4-ray mean " << mean << " sigma " << sigma << ", 1024 rays " << reference;
 }
+
+TEST(Solver, ExactLinkWeighsVisibilityByTheKernel) {
+    // A tiny receiver under a 4×4 emitter at height 1, with a black 1×1 blocker at height 0.5
+    // hiding the emitter's central 2×2 from it: the irradiance is the form factor to the
+    // emitter less the one to the hidden square, F(4×4) − F(2×2) = 0.831 − 0.554. The hidden
+    // quarter of the emitter's area carries two thirds of the form factor, so weighing the
+    // visible fraction by area would give 0.75·F(4×4), 2.25× too much.
+    Scene scene;
+    const uint32_t lamp = addMaterial(scene, "lamp", Rgb(0), Rgb(1 / kPi));
+    const uint32_t white = addMaterial(scene, "white", Rgb(1));
+    const uint32_t black = addMaterial(scene, "black", Rgb(0));
+    const double h = 0.005;
+    addQuad(scene, "receiver", white, {-h, -h, 0}, {h, -h, 0}, {h, h, 0}, {-h, h, 0});
+    addQuad(scene, "emitter", lamp, {-2, -2, 1}, {-2, 2, 1}, {2, 2, 1}, {2, -2, 1});
+    addQuad(scene, "blocker", black, {-0.5, -0.5, 0.5}, {0.5, -0.5, 0.5}, {0.5, 0.5, 0.5}, {-0.5, 0.5, 0.5});
+    const Vec3 full[4] = {{-2, -2, 1}, {-2, 2, 1}, {2, 2, 1}, {2, -2, 1}};
+    const Vec3 hidden[4] = {{-1, -1, 1}, {-1, 1, 1}, {1, 1, 1}, {1, -1, 1}};
+    const double exact = pointToPolygonFormFactor({0, 0, 0}, {0, 0, 1}, full, 4) - pointToPolygonFormFactor({0, 0, 0}, {0, 0, 1}, hidden, 4);
+    for (uint64_t seed : {1u, 2u, 3u}) {
+        SolverOptions opt;
+        opt.rays = 1024;
+        opt.seed = seed;
+        opt.closureNormalisation = false;
+        Solver solver(scene, opt);
+        solver.solve();
+        const double e = objectRadiosity(scene, solver.solution(), "receiver");
+        // The kernel-weighted fraction over 1024 stratified pairs (weights in the disk form
+        // of a 1/1024 source cell, within 0.5% of the point kernel here): over 16 seeds
+        // the mean is 0.15% high and σ 0.5%, so 2% is 4σ, and far from the area-weighted 2.25×.
+        EXPECT_NEAR(e, exact, 0.02 * exact) << "seed " << seed;
+    }
+}
