@@ -44,17 +44,26 @@ P mapCorners(int count, const std::array<P, 4>& c, const Vec2& p) {
 }
 
 
+// Least-squares coordinates of q in the affine frame c0 + u·e1 + v·e2.
+Vec2 inverseAffine(const Vec3& c0, const Vec3& e1, const Vec3& e2, const Vec3& q, Vec2 fallback) {
+    const Vec3 d = q - c0;
+    const double a = dot(e1, e1), b = dot(e1, e2), cc = dot(e2, e2);
+    const double r1 = dot(d, e1), r2 = dot(d, e2);
+    const double det = a * cc - b * b;
+    if (!(std::abs(det) > 0)) return fallback;
+    return {(cc * r1 - b * r2) / det, (a * r2 - b * r1) / det};
+}
+
 // Inverse of the bilinear/barycentric map of 3D corners (Gauss-Newton on the least-squares
 // problem, so points slightly off the plane project onto it).
 Vec2 inverseMap3(int count, const std::array<Vec3, 4>& c, const Vec3& q) {
-    if (count == 3) {
-        const Vec3 e1 = c[1] - c[0], e2 = c[2] - c[0], d = q - c[0];
-        const double a = dot(e1, e1), b = dot(e1, e2), cc = dot(e2, e2);
-        const double r1 = dot(d, e1), r2 = dot(d, e2);
-        const double det = a * cc - b * b;
-        if (!(std::abs(det) > 0)) return {1.0 / 3, 1.0 / 3};
-        return {(cc * r1 - b * r2) / det, (a * r2 - b * r1) / det};
-    }
+    if (count == 3) return inverseAffine(c[0], c[1] - c[0], c[2] - c[0], q, {1.0 / 3, 1.0 / 3});
+    // A parallelogram (every element of a rectangle, and the parameter rectangles of the
+    // leaves) has no u·v term: the map is affine and its inverse direct. (Point location
+    // in the render spent a fifth of its time in the iteration below.)
+    const Vec3 twist = c[0] + c[2] - c[1] - c[3];
+    const double size = lengthSquared(c[2] - c[0]) + lengthSquared(c[3] - c[1]);
+    if (lengthSquared(twist) <= 1e-24 * size) return inverseAffine(c[0], c[1] - c[0], c[3] - c[0], q, {0.5, 0.5});
     Vec2 p{0.5, 0.5};
     for (int it = 0; it < 30; ++it) {
         const Vec3 x = mapCorners(4, c, p);

@@ -139,15 +139,30 @@ private:
 
 }  // namespace
 
+namespace {
+
+/// The camera's frame and image-plane scale, computed once per image.
+struct CameraFrame {
+    Vec3 forward, right, up;
+    double sx, sy;  // image-plane half extents per pixel coordinate
+    int width, height;
+    CameraFrame(const Camera& camera, int w, int h) : width(w), height(h) {
+        forward = normalize(camera.target - camera.eye);
+        right = normalize(cross(forward, camera.up));
+        up = cross(right, forward);
+        const double tanHalf = std::tan(camera.vfovDeg * kPi / 360.0);
+        sx = tanHalf * double(w) / double(h);
+        sy = tanHalf;
+    }
+    Vec3 direction(double x, double y) const {
+        return normalize(forward + right * ((2.0 * x / width - 1.0) * sx) + up * ((1.0 - 2.0 * y / height) * sy));
+    }
+};
+
+}  // namespace
+
 Vec3 cameraRayDirection(const Camera& camera, int width, int height, double x, double y) {
-    const Vec3 forward = normalize(camera.target - camera.eye);
-    const Vec3 right = normalize(cross(forward, camera.up));
-    const Vec3 up = cross(right, forward);
-    const double tanHalf = std::tan(camera.vfovDeg * kPi / 360.0);
-    const double aspect = double(width) / double(height);
-    const double sx = (2.0 * x / width - 1.0) * tanHalf * aspect;
-    const double sy = (1.0 - 2.0 * y / height) * tanHalf;
-    return normalize(forward + right * sx + up * sy);
+    return CameraFrame(camera, width, height).direction(x, y);
 }
 
 Image renderSolution(const Scene& scene, const Solution& solution, const Camera& camera,
@@ -174,6 +189,7 @@ Image renderSolution(const Scene& scene, const Solution& solution, const Camera&
     image.rgb.assign(size_t(width) * size_t(height) * 3, 0.0f);
     image.emitterMask.assign(size_t(width) * size_t(height), 0);
     const int n = options.samplesPerAxis;
+    const CameraFrame frame(camera, width, height);
 
     auto shade = [&](const Vec3& dir, bool& emitter) -> Rgb {
         const GeometryInfo* info = nullptr;
@@ -219,8 +235,7 @@ Image renderSolution(const Scene& scene, const Solution& solution, const Camera&
                         const uint64_t h = mix(pixelKey + uint64_t(sy * n + sx));
                         const double jx = (sx + uniform01(h)) / n;
                         const double jy = (sy + uniform01(mix(h))) / n;
-                        sum += shade(cameraRayDirection(camera, width, height, x + jx, y + jy),
-                                     emitter);
+                        sum += shade(frame.direction(x + jx, y + jy), emitter);
                     }
                 sum = sum / double(n * n);
                 const size_t i = size_t(y) * size_t(width) + size_t(x);
