@@ -344,8 +344,10 @@ ValidationOutcome runValidation(const ValidateOptions& options, const std::files
         camera->width = data.width;
         camera->height = data.height;
     }
+    // The solver's image is the one users get: `solve`'s render.exr and `dirclust render`
+    // use the default 2×2 samples per pixel (4×4 rendered the Cornell box in 0.32 s of a
+    // 0.33 s solve + render, for an image error of 0.134 against 0.136 at 2×2).
     RenderOptions renderOptions;
-    renderOptions.samplesPerAxis = options.quick ? 3 : 4;
 
     // ---------------------------------------------------------------------------------------
     // The sweep.
