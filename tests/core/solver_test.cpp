@@ -14,18 +14,9 @@ using namespace dirclust::test;
 
 namespace {
 
-double objectRadiosity(const Scene& scene, const Solution& sol, const std::string& name, int ch = 0) {
-    for (size_t o = 0; o < scene.objects.size(); ++o) {
-        if (scene.objects[o].name != name) continue;
-        double b = 0, a = 0;
-        for (size_t p = 0; p < sol.polygonRadiosity[o].size(); ++p) {
-            b += sol.polygonRadiosity[o][p][ch] * sol.polygonArea[o][p];
-            a += sol.polygonArea[o][p];
-        }
-        return b / a;
-    }
-    ADD_FAILURE() << "no object " << name;
-    return 0;
+/// Red channel of an object's area-averaged radiosity (every test scene here is grey).
+double radiosityOf(const Scene& scene, const Solution& sol, const std::string& name) {
+    return objectRadiosity(scene, sol, name).r;
 }
 
 }  // namespace
@@ -40,7 +31,7 @@ TEST(Solver, FurnaceQuick) {
     const Solution sol = solver.solution();
     const double expected = 1.0 / (1 - 0.9);
     for (int f = 0; f < 6; ++f)
-        EXPECT_NEAR(objectRadiosity(scene, sol, "room_" + std::to_string(f)), expected, 0.005 * expected) << f;
+        EXPECT_NEAR(radiosityOf(scene, sol, "room_" + std::to_string(f)), expected, 0.005 * expected) << f;
     std::printf("links %llu iterations %d residual %g\n", (unsigned long long)solver.stats().links,
                 solver.stats().iterations, solver.stats().residual);
 }
@@ -55,7 +46,7 @@ double solvedFormFactor(Scene& scene, double epsilon) {
     opt.rays = 4;
     Solver solver(scene, opt);
     solver.solve();
-    return objectRadiosity(scene, solver.solution(), "receiver");
+    return radiosityOf(scene, solver.solution(), "receiver");
 }
 
 }  // namespace
@@ -359,7 +350,7 @@ TEST(Solver, ClusterLinkBetweenNearbyCubesCarriesTheFaceToFaceFormFactor) {
     ASSERT_GT(solver.stats().clusterLinks, 0u);
     const Solution sol = solver.solution();
     const double exact = parallelRectanglesFormFactor(1, 1, gap);
-    const double irradiance = objectRadiosity(scene, sol, "receiver_4") / rho;  // face 4: x = lo, facing −x
+    const double irradiance = radiosityOf(scene, sol, "receiver_4") / rho;  // face 4: x = lo, facing −x
     // The intensity form estimates E = I_s(ω)·mean[1/(r² + P_s/π)] over pairs of points on
     // the facing surfaces; the disk bound makes that 5.2% less than the exact F at this gap
     // (quadrature of the same mean). 8% covers it, the order-16 projection's few percent
@@ -367,7 +358,7 @@ TEST(Solver, ClusterLinkBetweenNearbyCubesCarriesTheFaceToFaceFormFactor) {
     // With source points spread over all six faces of the emitter, as before, the link
     // carried 0.188, 47% less than F.
     EXPECT_NEAR(irradiance, exact, 0.08 * exact) << "F " << exact;
-    for (int f : {0, 1, 2, 3, 5}) EXPECT_LT(objectRadiosity(scene, sol, "receiver_" + std::to_string(f)), 1e-3 * rho * exact) << f;
+    for (int f : {0, 1, 2, 3, 5}) EXPECT_LT(radiosityOf(scene, sol, "receiver_" + std::to_string(f)), 1e-3 * rho * exact) << f;
 }
 
 namespace {
@@ -393,7 +384,7 @@ double floorRadiosity(const Scene& scene, int rays, uint64_t seed) {
     opt.seed = seed;
     Solver solver(scene, opt);
     solver.solve();
-    return objectRadiosity(scene, solver.solution(), "floor");
+    return radiosityOf(scene, solver.solution(), "floor");
 }
 
 }  // namespace
@@ -446,7 +437,7 @@ TEST(Solver, ExactLinkWeighsVisibilityByTheKernel) {
         opt.closureNormalisation = false;
         Solver solver(scene, opt);
         solver.solve();
-        const double e = objectRadiosity(scene, solver.solution(), "receiver");
+        const double e = radiosityOf(scene, solver.solution(), "receiver");
         // The kernel-weighted fraction over 1024 stratified pairs (weights in the disk form
         // of a 1/1024 source cell, within 0.5% of the point kernel here): over 16 seeds
         // the mean is 0.15% high and σ 0.5%, so 2% is 4σ, and far from the area-weighted 2.25×.

@@ -17,6 +17,7 @@
 
 #include "dirclust/error.h"
 #include "dirclust/form_factor.h"
+#include "dirclust/scene_build.h"
 #include "dirclust/solver.h"
 #include "dirclust/validate/reference.h"
 #include "dirclust/validate/validate.h"
@@ -32,55 +33,6 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // ------------------------------------------------------------------------------------------
 // Scene construction
 
-uint32_t addMaterial(Scene& scene, Rgb reflectance, Rgb emission = Rgb()) {
-    Material m;
-    m.name = "m" + std::to_string(scene.materials.size());
-    m.diffuse = reflectance;
-    m.emission = emission;
-    scene.materials.push_back(m);
-    return uint32_t(scene.materials.size() - 1);
-}
-
-/// The quad p0 p1 p2 p3 (front by the right-hand rule) as an n×n grid of input polygons.
-void addQuad(Scene& scene, const std::string& name, uint32_t material, Vec3 p0, Vec3 p1, Vec3 p2,
-             Vec3 p3, int n = 1) {
-    Object o;
-    o.name = name;
-    o.material = material;
-    for (int j = 0; j <= n; ++j)
-        for (int i = 0; i <= n; ++i) {
-            const double u = double(i) / n, v = double(j) / n;
-            const Vec3 a = p0 + (p1 - p0) * u, b = p3 + (p2 - p3) * u;
-            o.positions.push_back(a + (b - a) * v);
-        }
-    uint32_t polygon = 0;
-    for (int j = 0; j < n; ++j)
-        for (int i = 0; i < n; ++i) {
-            const uint32_t k = uint32_t(j * (n + 1) + i);
-            const uint32_t row = uint32_t(n) + 1;
-            if (appendPolygon(o, {k, k + 1, k + row + 1, k + row}, polygon) != 0)
-                throw InternalError("stability: degenerate polygon in " + name);
-            ++polygon;
-        }
-    o.polygonCount = polygon;
-    scene.objects.push_back(o);
-}
-
-/// Axis-aligned box as six objects NAME_0..NAME_5; `inward` makes a room.
-void addBox(Scene& scene, const std::string& name, uint32_t material, Vec3 lo, Vec3 hi, bool inward,
-            int n = 1) {
-    const Vec3 c[8] = {{lo.x, lo.y, lo.z}, {hi.x, lo.y, lo.z}, {hi.x, hi.y, lo.z},
-                       {lo.x, hi.y, lo.z}, {lo.x, lo.y, hi.z}, {hi.x, lo.y, hi.z},
-                       {hi.x, hi.y, hi.z}, {lo.x, hi.y, hi.z}};
-    const int q[6][4] = {{0, 3, 2, 1}, {4, 5, 6, 7}, {0, 1, 5, 4},
-                         {3, 7, 6, 2}, {0, 4, 7, 3}, {1, 2, 6, 5}};
-    for (int f = 0; f < 6; ++f) {
-        Vec3 p[4];
-        for (int k = 0; k < 4; ++k) p[k] = c[q[f][inward ? 3 - k : k]];
-        addQuad(scene, name + "_" + std::to_string(f), material, p[0], p[1], p[2], p[3], n);
-    }
-}
-
 /// Horizontal square [x0, x0+a] × [y0, y0+b] at height z, facing +z (up) or −z.
 void addHorizontal(Scene& scene, const std::string& name, uint32_t material, double x0, double y0,
                    double a, double b, double z, bool up, int n = 1) {
@@ -89,23 +41,6 @@ void addHorizontal(Scene& scene, const std::string& name, uint32_t material, dou
         addQuad(scene, name, material, p0, p1, p2, p3, n);
     else
         addQuad(scene, name, material, p0, p3, p2, p1, n);
-}
-
-size_t objectIndex(const Scene& scene, const std::string& name) {
-    for (size_t o = 0; o < scene.objects.size(); ++o)
-        if (scene.objects[o].name == name) return o;
-    throw InternalError("stability: no object " + name);
-}
-
-Rgb objectRadiosity(const Scene& scene, const Solution& solution, const std::string& name) {
-    const size_t o = objectIndex(scene, name);
-    double area = 0;
-    Rgb sum;
-    for (size_t p = 0; p < solution.polygonRadiosity[o].size(); ++p) {
-        sum += solution.polygonRadiosity[o][p] * solution.polygonArea[o][p];
-        area += solution.polygonArea[o][p];
-    }
-    return area > 0 ? sum / area : Rgb();
 }
 
 // ------------------------------------------------------------------------------------------
@@ -287,7 +222,7 @@ void furnace(StabilityCase& c, const StabilityOptions& options, double rho) {
     c.tolerance = 5e-3;
     CaseRun run(c, options);
     Scene scene;
-    const uint32_t m = addMaterial(scene, Rgb(rho), Rgb(1 / kPi));
+    const uint32_t m = addMaterial(scene, "", Rgb(rho), Rgb(1 / kPi));
     addBox(scene, "room", m, {0, 0, 0}, {2, 1, 1.5}, true, n);
     SolverOptions opt;
     opt.epsilon = 1e-2;
@@ -302,8 +237,8 @@ void furnace(StabilityCase& c, const StabilityOptions& options, double rho) {
 
 Scene scaledRoom(double scale, int n) {
     Scene scene;
-    const uint32_t lamp = addMaterial(scene, Rgb(0), Rgb(5));
-    const uint32_t white = addMaterial(scene, Rgb(0.7, 0.6, 0.5));
+    const uint32_t lamp = addMaterial(scene, "", Rgb(0), Rgb(5));
+    const uint32_t white = addMaterial(scene, "", Rgb(0.7, 0.6, 0.5));
     addBox(scene, "room", white, Vec3{0, 0, 0} * scale, Vec3{3, 2, 3} * scale, true, n);
     addBox(scene, "block", white, Vec3{1, 0.4, 1} * scale, Vec3{1.8, 1.2, 1.6} * scale, false);
     addQuad(scene, "lamp", lamp, Vec3{1.2, 1.9, 1.2} * scale, Vec3{1.8, 1.9, 1.2} * scale,
@@ -360,12 +295,12 @@ void emitterRange(StabilityCase& c, const StabilityOptions& options) {
     c.tolerance = 1;
     CaseRun run(c, options);
     Scene scene;
-    const uint32_t black = addMaterial(scene, Rgb(0));
-    const uint32_t white = addMaterial(scene, Rgb(1));
+    const uint32_t black = addMaterial(scene, "", Rgb(0));
+    const uint32_t white = addMaterial(scene, "", Rgb(1));
     for (size_t r = 0; r < decades.size(); ++r) {
         const double x0 = 10.0 * double(r);
         const std::string tag = std::to_string(r);
-        const uint32_t lamp = addMaterial(scene, Rgb(0), Rgb(std::pow(10.0, decades[r]) / kPi));
+        const uint32_t lamp = addMaterial(scene, "", Rgb(0), Rgb(std::pow(10.0, decades[r]) / kPi));
         addBox(scene, "box" + tag, black, {x0 - 1, -1, -0.5}, {x0 + 2, 2, 1.5}, true);
         addHorizontal(scene, "receiver" + tag, white, x0, 0, 1, 1, 0, true);
         addHorizontal(scene, "emitter" + tag, lamp, x0, 0, 1, 1, 1, false);
@@ -421,8 +356,8 @@ void slivers(StabilityCase& c, const StabilityOptions& options) {
     c.tolerance = 0.01;
     CaseRun run(c, options);
     Scene scene;
-    const uint32_t lamp = addMaterial(scene, Rgb(0), Rgb(1 / kPi));
-    const uint32_t white = addMaterial(scene, Rgb(1));
+    const uint32_t lamp = addMaterial(scene, "", Rgb(0), Rgb(1 / kPi));
+    const uint32_t white = addMaterial(scene, "", Rgb(1));
     addHorizontal(scene, "emitter", lamp, 0, 0, 1, 1, 1, false);
     for (size_t i = 0; i < strips.size(); ++i) {
         const Vec3 side = cross(Vec3{0, 0, 1}, strips[i].dir) * width;
@@ -460,8 +395,8 @@ void nearCoincident(StabilityCase& c, const StabilityOptions& options) {
     CaseRun run(c, options);
     {
         Scene scene;
-        const uint32_t lamp = addMaterial(scene, Rgb(0), Rgb(1 / kPi));
-        const uint32_t white = addMaterial(scene, Rgb(1));
+        const uint32_t lamp = addMaterial(scene, "", Rgb(0), Rgb(1 / kPi));
+        const uint32_t white = addMaterial(scene, "", Rgb(1));
         addHorizontal(scene, "receiver", white, 0, 0, 1, 1, 0, true, options.quick ? 1 : 2);
         addHorizontal(scene, "emitter", lamp, 0, 0, 1, 1, gap, false);
         const Solution s = run.solve(scene);
@@ -474,8 +409,8 @@ void nearCoincident(StabilityCase& c, const StabilityOptions& options) {
     }
     {
         Scene scene;
-        const uint32_t lamp = addMaterial(scene, Rgb(0), Rgb(1 / kPi));
-        const uint32_t white = addMaterial(scene, Rgb(1));
+        const uint32_t lamp = addMaterial(scene, "", Rgb(0), Rgb(1 / kPi));
+        const uint32_t white = addMaterial(scene, "", Rgb(1));
         addHorizontal(scene, "lower", white, 0, 0, 1, 1, 0, true);
         addHorizontal(scene, "upper", white, 0, 0, 1, 1, gap, true);
         addHorizontal(scene, "emitter", lamp, 0, 0, 1, 1, 1, false);
@@ -513,7 +448,7 @@ void grazingLight(StabilityCase& c, const StabilityOptions& options) {
     const Vec3 positions[3] = {{2, 0.5, 0}, {1, 1, 0}, {2, 0.5, height}};
     for (int k = 0; k < 3; ++k) {
         Scene scene;
-        const uint32_t white = addMaterial(scene, Rgb(rho));
+        const uint32_t white = addMaterial(scene, "", Rgb(rho));
         addHorizontal(scene, "square", white, 0, 0, 1, 1, 0, true, options.quick ? 1 : 2);
         Light light;
         light.name = "bulb";
@@ -565,8 +500,8 @@ void phong(StabilityCase& c, const StabilityOptions& options) {
         gloss.specular = Rgb(0.8);
         gloss.exponent = exponent;
         scene.materials.push_back(gloss);
-        const uint32_t lamp = addMaterial(scene, Rgb(0), Rgb(10));
-        const uint32_t white = addMaterial(scene, Rgb(0.8));
+        const uint32_t lamp = addMaterial(scene, "", Rgb(0), Rgb(10));
+        const uint32_t white = addMaterial(scene, "", Rgb(0.8));
         const int n = options.quick ? 4 : 8;
         addHorizontal(scene, "floor", 0, -1, -1, 2, 2, 0, true, n);
         // Lamp at x = −1.5, panel at x = +1.5, both 1.5 up, each facing the floor's centre at 45°.
