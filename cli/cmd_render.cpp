@@ -136,7 +136,7 @@ void addRenderCommand(CLI::App& app, Globals& globals) {
         ->check(CLI::Range(1, 16384));
     sub->add_option("--camera-from", args->cameraFrom, "Use the camera of this scene file (another view of the solution)");
     sub->add_option("--exposure", args->exposure, "PNG output: exposure in stops (default 0)");
-    sub->add_option("--samples", args->samples, "Stratified samples per pixel axis (n x n)")
+    sub->add_option("--samples", args->samples, "Stratified samples per pixel axis (n x n; pixels on an edge get 2n x 2n more)")
         ->check(CLI::Range(1, 16));
     sub->add_flag("--half", args->half, "16-bit half channels instead of 32-bit float");
     sub->callback([args, &globals] { run(*args, globals); });

@@ -191,10 +191,13 @@ Image renderSolution(const Scene& scene, const Solution& solution, const Camera&
     const int n = options.samplesPerAxis;
     const CameraFrame frame(camera, width, height);
 
-    auto shade = [&](const Vec3& dir, bool& emitter) -> Rgb {
+    // `surface` receives which input face the ray hit (all ones for none), so that pixels
+    // straddling an edge can be told apart.
+    auto shade = [&](const Vec3& dir, bool& emitter, uint64_t& surface) -> Rgb {
         const GeometryInfo* info = nullptr;
         uint32_t prim = 0;
         double t = 0;
+        surface = ~uint64_t(0);
         if (!rtc.intersect(camera.eye, dir, info, prim, t)) return {};
         const Object& obj = scene.objects[info->object];
         const Material& mat = scene.materials[obj.material];
@@ -215,6 +218,7 @@ Image renderSolution(const Scene& scene, const Solution& solution, const Camera&
         if (dot(normal, toViewer) <= 0 && !mat.twoSided) return {};
         if (mat.isEmitter()) emitter = true;
         const SolutionElement& e = solution.elements[loc.element];
+        surface = (uint64_t(e.object) << 32) | e.face;
         const Rgb b = field.radiosityAtElement(loc.element, loc.local);
         if (e.glossy < 0) return b * kInvPi;
         Rgb l = elementRadiance(solution, e, toViewer);
@@ -226,18 +230,36 @@ Image renderSolution(const Scene& scene, const Solution& solution, const Camera&
     tbb::parallel_for(tbb::blocked_range<int>(0, height), [&](const tbb::blocked_range<int>& rows) {
         for (int y = rows.begin(); y < rows.end(); ++y)
             for (int x = 0; x < width; ++x) {
-                Rgb sum;
                 bool emitter = false;
                 const uint64_t pixelKey =
                     mix(options.seed ^ mix((uint64_t(y) << 32) | uint64_t(uint32_t(x))));
-                for (int sy = 0; sy < n; ++sy)
-                    for (int sx = 0; sx < n; ++sx) {
-                        const uint64_t h = mix(pixelKey + uint64_t(sy * n + sx));
-                        const double jx = (sx + uniform01(h)) / n;
-                        const double jy = (sy + uniform01(mix(h))) / n;
-                        sum += shade(frame.direction(x + jx, y + jy), emitter);
-                    }
-                sum = sum / double(n * n);
+                // m×m stratified, jittered samples; `first` numbers them apart from another set.
+                auto samplePixel = [&](int m, uint64_t first, bool& edge) {
+                    Rgb sum;
+                    uint64_t seen = 0;
+                    edge = false;
+                    for (int sy = 0; sy < m; ++sy)
+                        for (int sx = 0; sx < m; ++sx) {
+                            const uint64_t h = mix(pixelKey + first + uint64_t(sy * m + sx));
+                            const double jx = (sx + uniform01(h)) / m;
+                            const double jy = (sy + uniform01(mix(h))) / m;
+                            uint64_t surface = 0;
+                            sum += shade(frame.direction(x + jx, y + jy), emitter, surface);
+                            if (sy == 0 && sx == 0) seen = surface;
+                            else edge |= surface != seen;
+                        }
+                    return sum / double(m * m);
+                };
+                bool edge = false;
+                Rgb sum = samplePixel(n, 0, edge);
+                // Within one face the solution is smooth; a pixel whose samples hit different
+                // faces straddles an edge, where n×n samples alias: resample it at 2n×2n.
+                // Every sample is uniform over the pixel, so both sets are averaged together.
+                if (edge && options.adaptive) {
+                    const int m = std::min(2 * n, 16);
+                    const Rgb more = samplePixel(m, uint64_t(n) * uint64_t(n), edge);
+                    sum = (sum * double(n * n) + more * double(m * m)) / double(n * n + m * m);
+                }
                 const size_t i = size_t(y) * size_t(width) + size_t(x);
                 image.rgb[i * 3 + 0] = float(sum.r);
                 image.rgb[i * 3 + 1] = float(sum.g);

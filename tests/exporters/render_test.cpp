@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdio>
+
 #include "dirclust/error.h"
 #include "dirclust/sh.h"
 #include "solution_fixtures.h"
@@ -97,6 +100,62 @@ TEST(Render, BackOfOneSidedSurfaceIsBlackTwoSidedIsNot) {
     EXPECT_GT(lit.at(12, 8).g, 1.5 / kPi);
     EXPECT_LT(lit.at(20, 8).g, 1.5 / kPi);
     EXPECT_GT(lit.at(12, 8).r, lit.at(20, 8).r);
+}
+
+// A face of uniform radiosity B against the black background, its left edge slanted: a
+// pixel's exact value is its covered fraction times B/π (the coverage integrated on a 32×32
+// grid of each pixel). At 2×2 jittered samples the error across a straight edge falls as
+// N^-3/4; the adaptive pass adds 4×4 more where the first four hit different faces (here:
+// the face and nothing), which would take it to (20/4)^-3/4 = 0.30 of the 2×2 error if
+// every edge pixel were caught. Four samples miss edges that only clip a corner of the
+// pixel, so the test asks for a quarter less (measured: 0.113 → 0.065, 0.58).
+TEST(Render, AdaptiveSamplingResolvesEdges) {
+    Scene scene;
+    Solution solution;
+    const uint32_t m = addMaterial(scene, "white", {0.5, 0.5, 0.5});
+    const std::array<Vec3, 4> quad{Vec3{-0.6, -0.5, 0}, Vec3{0.5, -0.5, 0}, Vec3{0.5, 0.5, 0}, Vec3{-0.35, 0.5, 0}};
+    const uint32_t o = addQuads(scene, "panel", m, {quad});
+    const double b = 2.0;
+    addLeaves(solution, scene, o, 0, test::uniformGrid(1), [&](const Vec3&) { return Rgb(b); });
+    test::finish(solution, scene);
+    const Camera cam = frontCamera(5);
+    const int w = 96, h = 64;
+    // Inside the quad (convex, counter-clockwise seen from +z): left of every edge.
+    auto inside = [&](const Vec3& p) {
+        for (int k = 0; k < 4; ++k) {
+            const Vec3 a = quad[size_t(k)], c = quad[size_t((k + 1) % 4)];
+            if ((c.x - a.x) * (p.y - a.y) - (c.y - a.y) * (p.x - a.x) < 0) return false;
+        }
+        return true;
+    };
+    auto onPlane = [&](double px, double py) {
+        const Vec3 d = cameraRayDirection(cam, w, h, px, py);
+        return cam.eye + d * (-cam.eye.z / d.z);
+    };
+    double err[2] = {0, 0};
+    int edgePixels = 0;
+    RenderOptions plain, adaptive;
+    plain.samplesPerAxis = adaptive.samplesPerAxis = 2;
+    plain.adaptive = false;
+    const Image a = renderSolution(scene, solution, cam, w, h, plain);
+    const Image c = renderSolution(scene, solution, cam, w, h, adaptive);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            constexpr int kGrid = 32;
+            int covered = 0;
+            for (int j = 0; j < kGrid; ++j)
+                for (int i = 0; i < kGrid; ++i) covered += inside(onPlane(x + (i + 0.5) / kGrid, y + (j + 0.5) / kGrid));
+            const double p = double(covered) / (kGrid * kGrid);
+            if (p <= 0.02 || p >= 0.98) continue;
+            ++edgePixels;
+            const size_t i = (size_t(y) * size_t(w) + size_t(x)) * 3;
+            err[0] += std::pow(a.rgb[i] / (b * kInvPi) - p, 2);
+            err[1] += std::pow(c.rgb[i] / (b * kInvPi) - p, 2);
+        }
+    ASSERT_GT(edgePixels, 20);
+    const double plainRms = std::sqrt(err[0] / edgePixels), adaptiveRms = std::sqrt(err[1] / edgePixels);
+    std::printf("edge pixels %d: 2x2 samples %.3f, adaptive %.3f (RMS of the coverage error)\n", edgePixels, plainRms, adaptiveRms);
+    EXPECT_LT(adaptiveRms, 0.75 * plainRms);
 }
 
 TEST(Render, IsDeterministicAndMarksEmitters) {

@@ -36,6 +36,9 @@ struct Image {
 struct RenderOptions {
     /// n: samples per pixel are n×n stratified, jittered; 1..16.
     int samplesPerAxis = 2;
+    /// Pixels whose n×n samples hit different input faces (edges, silhouettes) are
+    /// resampled with 2n×2n samples (at most 16×16); the solution is smooth within a face.
+    bool adaptive = true;
     uint64_t seed = 1;  ///< jitter seed (results are deterministic for a seed)
     ReconstructOptions reconstruct;
 };
