@@ -201,7 +201,7 @@ bool Impl::refinePass(double epsilon, double deadline) {
                 Link c;
                 c.source = splitSource ? child : s;
                 c.receiver = splitSource ? r : child;
-                c.boosted = l.partial() || l.boosted;
+                c.boosted = raysPartlyBlocked(l) || l.boosted;
                 c.visible = l.visible;
                 if (c.source == c.receiver && refKind(c.source) == NodeKind::Element) continue;
                 next.push_back(c);

@@ -382,7 +382,7 @@ void Solver::solve(const ProgressCallback& progress) {
         else
             power = d.intensity(l.source, w, false).maxComponent() * l.transfer * d.projectedArea(l.receiver, -w);
         const double n = samples * (l.boosted ? 4 : 1);
-        const double rel = l.spread * std::pow(n, -0.75) + (l.partial() ? 0.5 / std::sqrt(n) : 0.0);
+        const double rel = l.spread * std::pow(n, -0.75) + (d.raysPartlyBlocked(l) ? 0.5 / std::sqrt(n) : 0.0);
         const double area = d.areaOf(l.receiver);
         if (area > 0) errorSq += std::pow(d.rhoMax(l.receiver) * rel * power, 2) / area;
     }

@@ -119,7 +119,7 @@ struct Link {
     /// Visible fraction in 1/255: before evaluation the parent link's (255 for the first
     /// links), after it the link's own.
     uint8_t visible = 255;
-    bool partial() const { return visible > 0 && visible < 255; }  ///< some samples blocked, not all
+    bool partial() const { return visible > 0 && visible < 255; }  ///< neither fully visible nor blocked
 };
 
 struct Impl {
@@ -223,6 +223,9 @@ struct Impl {
     /// element of an explicit hierarchy; u3 is unused otherwise).
     SurfaceSample sampleElement(uint32_t e, double u1, double u2, double u3) const;
     bool hasFine(uint32_t e) const { return elements[e].fineBegin != kNone; }
+    /// Some but not all of a link's visibility rays were blocked (never with extinction
+    /// visibility, whose transmittance carries no sampling noise).
+    bool raysPartlyBlocked(const Link& l) const { return options.visibility == VisibilityMode::Rays && l.partial(); }
     /// Finest face i (in FineSurface order) of an object; the normal is reversed for the
     /// back side of a two-sided face.
     FineFace fineFace(uint32_t object, uint32_t i, bool back) const;
