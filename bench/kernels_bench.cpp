@@ -66,11 +66,7 @@ const Scene& benchScene() {
 /// order given (-1: the scene's).
 SolverOptions sceneOptions(const Scene& scene, int shOrder) {
     SolverOptions opt;
-    if (scene.solver.clustering) opt.clustering = parseClustering(*scene.solver.clustering);
-    if (scene.solver.shOrder) opt.shOrder = *scene.solver.shOrder;
-    if (scene.solver.epsilon) opt.epsilon = *scene.solver.epsilon;
-    if (scene.solver.visibility) opt.visibility = parseVisibility(*scene.solver.visibility);
-    if (scene.solver.rays) opt.rays = *scene.solver.rays;
+    applySceneSettings(scene.solver, opt);
     if (shOrder >= 0) opt.shOrder = shOrder;
     opt.validate();
     return opt;

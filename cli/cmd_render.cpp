@@ -75,11 +75,7 @@ void run(const RenderArgs& args, const Globals& globals) {
             throw Error(scene.path + ": the scene has no camera (key \"camera\"), so there is no view to render");
         for (const std::string& w : scene.warnings) log(LogLevel::Warning, w);
         SolverOptions opt;
-        if (scene.solver.clustering) opt.clustering = parseClustering(*scene.solver.clustering);
-        if (scene.solver.shOrder) opt.shOrder = *scene.solver.shOrder;
-        if (scene.solver.epsilon) opt.epsilon = *scene.solver.epsilon;
-        if (scene.solver.visibility) opt.visibility = parseVisibility(*scene.solver.visibility);
-        if (scene.solver.rays) opt.rays = *scene.solver.rays;
+        applySceneSettings(scene.solver, opt);
         opt.validate();
         Solver solver(scene, opt);
         solver.solve(makeProgress(globals));

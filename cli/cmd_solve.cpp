@@ -73,11 +73,7 @@ void runSolve(const SolveArgs& a, const Globals& globals) {
 
     SolverOptions opt;
     // Scene defaults first, then flags given on the command line.
-    if (scene.solver.clustering) opt.clustering = parseClustering(*scene.solver.clustering);
-    if (scene.solver.shOrder) opt.shOrder = *scene.solver.shOrder;
-    if (scene.solver.epsilon) opt.epsilon = *scene.solver.epsilon;
-    if (scene.solver.visibility) opt.visibility = parseVisibility(*scene.solver.visibility);
-    if (scene.solver.rays) opt.rays = *scene.solver.rays;
+    applySceneSettings(scene.solver, opt);
     try {
         if (a.clusteringOpt->count()) opt.clustering = parseClustering(a.clustering);
         if (a.visibilityOpt->count()) opt.visibility = parseVisibility(a.visibility);

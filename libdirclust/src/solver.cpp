@@ -45,6 +45,14 @@ std::string toString(VisibilityMode v) {
 }
 std::string toString(GatherMode g) { return g == GatherMode::ImmediatePush ? "immediate-push" : "stored"; }
 
+void applySceneSettings(const SceneSolverSettings& settings, SolverOptions& options) {
+    if (settings.clustering) options.clustering = parseClustering(*settings.clustering);
+    if (settings.shOrder) options.shOrder = *settings.shOrder;
+    if (settings.epsilon) options.epsilon = *settings.epsilon;
+    if (settings.visibility) options.visibility = parseVisibility(*settings.visibility);
+    if (settings.rays) options.rays = *settings.rays;
+}
+
 void SolverOptions::validate() const {
     auto bad = [](const std::string& field, const std::string& value, const std::string& why) {
         throw Error("solver option " + field + " = " + value + " " + why);

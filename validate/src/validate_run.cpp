@@ -235,11 +235,7 @@ ValidationOutcome runValidation(const ValidateOptions& options, const std::files
 
     // Solver defaults: the scene's `solver` block over SolverOptions' defaults (as `solve`).
     SolverOptions base;
-    if (scene.solver.clustering) base.clustering = parseClustering(*scene.solver.clustering);
-    if (scene.solver.shOrder) base.shOrder = *scene.solver.shOrder;
-    if (scene.solver.epsilon) base.epsilon = *scene.solver.epsilon;
-    if (scene.solver.visibility) base.visibility = parseVisibility(*scene.solver.visibility);
-    if (scene.solver.rays) base.rays = *scene.solver.rays;
+    applySceneSettings(scene.solver, base);
     base.threads = options.threads;
     base.maxMemoryBytes = halfOfPhysicalMemory();
     base.timeBudgetSeconds = data.runTimeBudget;

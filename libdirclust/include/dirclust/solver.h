@@ -84,6 +84,11 @@ struct SolverOptions {
     void validate() const;
 };
 
+/// Overrides `options` with the solver defaults a scene carries (its `solver` block); flags
+/// given on a command line are applied after this. Throws Error on an unknown clustering
+/// or visibility name.
+void applySceneSettings(const SceneSolverSettings& settings, SolverOptions& options);
+
 struct SolverStats {
     uint64_t clusters = 0, elements = 0, leafElements = 0, links = 0;
     uint64_t clusterLinks = 0;  ///< links with a cluster at either end
