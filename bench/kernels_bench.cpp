@@ -230,7 +230,7 @@ void BM_EvaluateLink(benchmark::State& state) {
     size_t i = 0;
     for (auto _ : state) {
         Link link = pool[i];
-        link.evaluated = false;
+        link.evaluated = Link::Evaluated::No;
         d.evaluateLink(link);
         benchmark::DoNotOptimize(link.transfer);
         if (++i == pool.size()) i = 0;

@@ -418,37 +418,62 @@ double Impl::areaOf(NodeRef r) const {
     return 0;
 }
 
-void Impl::buildRootGuide() {
-    // Guide table (cutpoint method): bucket b of [0, total area) starts at the first root
-    // whose prefix interval reaches b·total/G. A lookup then walks a few entries instead of
-    // a binary search over the whole cluster (sampledRoot was 12% of a `cubes` solve).
-    const size_t count = rootOrder.size();
-    rootGuide.assign(count + 1, 0);
-    const double total = rootAreaPrefix.empty() ? 0 : rootAreaPrefix.back();
+namespace {
+
+/// Guide table (cutpoint method): bucket b of [0, total) starts at the first root whose
+/// prefix interval reaches b·total/G. A lookup then walks a few entries instead of a binary
+/// search over the whole cluster (sampledRoot was 12% of a `cubes` solve).
+void buildGuide(const std::vector<double>& prefix, std::vector<uint32_t>& guide) {
+    const size_t count = prefix.empty() ? 0 : prefix.size() - 1;
+    guide.assign(count + 1, 0);
+    const double total = prefix.empty() ? 0 : prefix.back();
     if (count == 0 || !(total > 0)) return;
     size_t k = 0;
     for (size_t b = 0; b <= count; ++b) {
         const double t = total * double(b) / double(count);
-        while (k + 1 < count && rootAreaPrefix[k + 1] <= t) ++k;
-        rootGuide[b] = uint32_t(k);
+        while (k + 1 < count && prefix[k + 1] <= t) ++k;
+        guide[b] = uint32_t(k);
     }
 }
 
-uint32_t Impl::sampledRoot(NodeRef r, double u) const {
+}  // namespace
+
+void Impl::buildRootGuide() { buildGuide(rootAreaPrefix, rootGuide); }
+
+void Impl::updateRootPower() {
+    rootPowerPrefix.assign(rootOrder.size() + 1, 0.0);
+    for (size_t i = 0; i < rootOrder.size(); ++i) {
+        const Element& e = elements[rootOrder[i]];
+        rootPowerPrefix[i + 1] = rootPowerPrefix[i] + e.area * std::max(0.0, e.radiosity.sum());
+    }
+    buildGuide(rootPowerPrefix, rootPowerGuide);
+}
+
+bool Impl::radiates(NodeRef r) const {
+    if (refKind(r) != NodeKind::Cluster) return true;
     const Cluster& c = clusters[refIndex(r)];
-    const double a0 = rootAreaPrefix[c.rootBegin], a1 = rootAreaPrefix[c.rootEnd];
+    return !rootPowerPrefix.empty() && rootPowerPrefix[c.rootEnd] > rootPowerPrefix[c.rootBegin];
+}
+
+uint32_t Impl::sampledRoot(NodeRef r, double u) const { return sampledRootIn(rootAreaPrefix, rootGuide, r, u); }
+
+uint32_t Impl::sampledRootByPower(NodeRef r, double u) const { return sampledRootIn(rootPowerPrefix, rootPowerGuide, r, u); }
+
+uint32_t Impl::sampledRootIn(const std::vector<double>& prefix, const std::vector<uint32_t>& guide, NodeRef r, double u) const {
+    const Cluster& c = clusters[refIndex(r)];
+    const double a0 = prefix[c.rootBegin], a1 = prefix[c.rootEnd];
     const double target = a0 + u * (a1 - a0);
     // The first root k with prefix[k+1] > target (as upper_bound would find), clamped to the
     // cluster's range. The guide gives a start at or before it; the walk back guards rounding.
     const size_t count = rootOrder.size();
-    const double total = rootAreaPrefix[count];
+    const double total = prefix[count];
     size_t k = 0;
     if (total > 0) {
         const double b = std::floor(target / total * double(count));
-        k = rootGuide[size_t(std::clamp(b, 0.0, double(count)))];
+        k = guide[size_t(std::clamp(b, 0.0, double(count)))];
     }
-    while (k > 0 && rootAreaPrefix[k] > target) --k;
-    while (k + 1 < count && rootAreaPrefix[k + 1] <= target) ++k;
+    while (k > 0 && prefix[k] > target) --k;
+    while (k + 1 < count && prefix[k + 1] <= target) ++k;
     k = std::min<size_t>(std::max<size_t>(k, c.rootBegin), c.rootEnd - 1);
     return rootOrder[k];
 }

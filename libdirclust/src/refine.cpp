@@ -35,8 +35,8 @@ void Impl::initialLinks() {
     for (uint32_t li = 0; li < lights.size(); ++li) add(makeRef(NodeKind::Light, li), makeRef(NodeKind::Cluster, 0));
 }
 
-/// Whether a link's transfer is too large, or its ends too close for a point-to-point
-/// estimate (paper 3.2). Reads only the link and the hierarchy: safe to call in parallel.
+/// Whether a link's transfer is too large (paper 3.2; its ends too close: tooClose). Reads
+/// only the link and the hierarchy: safe to call in parallel.
 bool Impl::needsRefinement(const Link& l, double threshold) const {
     const NodeRef s = l.source, r = l.receiver;
     const Vec3 w{l.direction[0], l.direction[1], l.direction[2]};
@@ -77,19 +77,32 @@ bool Impl::needsRefinement(const Link& l, double threshold) const {
             refine = bound > threshold;
         }
     }
-    if (!refine && (refKind(s) == NodeKind::Cluster || refKind(r) == NodeKind::Cluster)) {
-        // Too close for a point-to-point estimate: refine if the bound on the transfer
-        // (maximum intensity, minimum distance, whole projected area) is significant.
-        const double d = length(centerOf(r) - centerOf(s));
-        const double rs = radiusOf(s), rr = radiusOf(r);
-        if (d < options.closeness * (rs + rr)) {
-            const double dmin = std::max(0.0, d - rs - rr);
-            const double gmax = 1.0 / (dmin * dmin + areaOf(s) * kInvPi);
-            const double bound = intensityBound(s).maxComponent() * gmax * areaOf(r) * rho;
-            refine = bound > threshold;
-        }
-    }
     return refine;
+}
+
+bool Impl::tooClose(const Link& l, double threshold) const {
+    const NodeRef s = l.source, r = l.receiver;
+    if (refKind(s) != NodeKind::Cluster && refKind(r) != NodeKind::Cluster) return false;
+    if (!canSubdivide(s) && !canSubdivide(r)) return false;
+    // Too close for a point-to-point estimate: refine if the bound on the transfer
+    // (maximum intensity, minimum distance, whole projected area) is significant. The
+    // estimate of such a link is not only noisy but biased, by up to the bound itself and
+    // the same way for all of them (the disk form and the central direction understate what
+    // the nearest pairs of surfaces exchange): in a dense block, thousands of them add up
+    // coherently where independent errors would add in quadrature. So the bound is held to
+    // a tenth of the threshold. On `cubes` (default ε), with the bound at the threshold, the
+    // block's faces got 24% too little light and its inner faces 2-5× too little (face
+    // error 15.6%, solver 0.61 s); at a fifth 7.5% (1.05 s), a tenth 7.0% (1.1 s), a
+    // hundredth 7.0%: the rest is not this. These links are refined without being
+    // evaluated, since the decision needs only the bound.
+    constexpr double kCloseFraction = 0.1;
+    const double d = length(centerOf(r) - centerOf(s));
+    const double rs = radiusOf(s), rr = radiusOf(r);
+    if (!(d < options.closeness * (rs + rr))) return false;
+    const double dmin = std::max(0.0, d - rs - rr);
+    const double gmax = 1.0 / (dmin * dmin + areaOf(s) * kInvPi);
+    const double bound = intensityBound(s).maxComponent() * gmax * areaOf(r) * rhoMax(r);
+    return bound > kCloseFraction * threshold;
 }
 
 size_t Impl::bytesAfterSplit(size_t linkCount) const {
@@ -105,7 +118,8 @@ size_t Impl::bytesAfterSplit(size_t linkCount) const {
     const size_t glossyBytes = (glossyIncident.capacity() + glossyIncidentLight.capacity() + glossyOut.capacity()) * sizeof(double);
     const size_t clusterBytes = clusters.capacity() * sizeof(Cluster) +
                                 (clusterProjectedArea.capacity() + clusterIntensity.capacity() + clusterStored.capacity() +
-                                 clusterStoredLight.capacity() + clusterImax.capacity() + rootAreaPrefix.capacity()) *
+                                 clusterStoredLight.capacity() + clusterImax.capacity() + rootAreaPrefix.capacity() +
+                                 rootPowerPrefix.capacity()) *
                                     sizeof(double);
     const size_t embreeBytes = visibility ? size_t(visibility->bytes()) : 0;
     return clusterBytes + glossyBytes + embreeBytes + fineSurfaceBytes + grown(elements.size(), elements.capacity(), 4, sizeof(Element)) +
@@ -116,6 +130,7 @@ size_t Impl::bytesAfterSplit(size_t linkCount) const {
 
 bool Impl::refinePass(double epsilon, double deadline) {
     const double threshold = epsilon * std::max(emittedPower, 1e-300);
+    updateRootPower();
     std::vector<Link> wave;
     wave.swap(links);
     std::vector<Link> kept;
@@ -123,19 +138,25 @@ bool Impl::refinePass(double epsilon, double deadline) {
     bool refinedAny = false;
     bool stop = false;
     while (!wave.empty()) {
-        // Evaluate the new links of this wave in parallel.
+        // The refinement oracle of every link, in parallel: links whose ends are too close
+        // are refined as they are; the others are evaluated first (form factors and
+        // visibility rays; again, once there are weights, if evaluated without) and refined
+        // on their transfer. The splits, which create elements and links, then follow in
+        // wave order.
+        std::vector<uint8_t> wantsRefinement(wave.size(), 0);
         tbb::parallel_for(tbb::blocked_range<size_t>(0, wave.size(), 64), [&](const tbb::blocked_range<size_t>& range) {
             for (size_t i = range.begin(); i != range.end(); ++i) {
                 Link& l = wave[i];
-                if (!l.evaluated && l.source != l.receiver) evaluateLink(l);
+                if (l.source == l.receiver) continue;
+                if (tooClose(l, threshold)) {
+                    wantsRefinement[i] = 1;
+                    continue;
+                }
+                if (l.evaluated == Link::Evaluated::No ||
+                    (l.evaluated == Link::Evaluated::WithoutWeights && radiates(l.source)))
+                    evaluateLink(l);
+                wantsRefinement[i] = needsRefinement(l, threshold);
             }
-        });
-        // The refinement oracle of every link, in parallel; the splits, which create
-        // elements and links, then follow in wave order.
-        std::vector<uint8_t> wantsRefinement(wave.size(), 0);
-        tbb::parallel_for(tbb::blocked_range<size_t>(0, wave.size(), 256), [&](const tbb::blocked_range<size_t>& range) {
-            for (size_t i = range.begin(); i != range.end(); ++i)
-                if (wave[i].source != wave[i].receiver) wantsRefinement[i] = needsRefinement(wave[i], threshold);
         });
         std::vector<Link> next;
         for (size_t i = 0; i < wave.size(); ++i) {
@@ -214,6 +235,12 @@ bool Impl::refinePass(double epsilon, double deadline) {
             stats.budgetExhausted = true;
         }
     }
+    // Links kept without an evaluation: too close, but the split gave no children, or past
+    // the memory or time limit.
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, kept.size(), 64), [&](const tbb::blocked_range<size_t>& range) {
+        for (size_t i = range.begin(); i != range.end(); ++i)
+            if (kept[i].evaluated == Link::Evaluated::No && kept[i].source != kept[i].receiver) evaluateLink(kept[i]);
+    });
     links.swap(kept);
     return refinedAny;
 }

@@ -114,7 +114,11 @@ struct Link {
     /// kernel over other sample points, times the visible fraction of the parent link.
     float oracle = 0;
     LinkKind kind = LinkKind::Intensity;
-    bool evaluated = false;
+    /// Not yet, or with the source's radiosity still zero (a cluster source's visible
+    /// fraction is weighted by its members' radiosity: evaluated again once there is some),
+    /// or for good.
+    enum class Evaluated : uint8_t { No, WithoutWeights, Yes };
+    Evaluated evaluated = Evaluated::No;
     bool boosted = false;  ///< refined from a partially visible link: more rays
     /// Visible fraction in 1/255: before evaluation the parent link's (255 for the first
     /// links), after it the link's own.
@@ -219,6 +223,15 @@ struct Impl {
     double areaOf(NodeRef r) const;
     Vec3 samplePoint(NodeRef r, double u1, double u2, double u3) const;
     uint32_t sampledRoot(NodeRef cluster, double u) const;  ///< area-weighted root in a cluster
+    /// A root in a cluster in proportion to its power A·ΣB (rootPowerPrefix).
+    uint32_t sampledRootByPower(NodeRef cluster, double u) const;
+    /// Whether any root in the cluster has radiosity (as of the last updateRootPower).
+    bool radiates(NodeRef cluster) const;
+    /// Prefix sums over rootOrder of A·(B_r + B_g + B_b) and their guide table: a cluster
+    /// source's sample points are drawn by power. Updated at each refinement pass.
+    void updateRootPower();
+    std::vector<double> rootPowerPrefix;
+    std::vector<uint32_t> rootPowerGuide;
     /// A point on element e (on its finest descendants, area-weighted by u3, for a coarse
     /// element of an explicit hierarchy; u3 is unused otherwise).
     SurfaceSample sampleElement(uint32_t e, double u1, double u2, double u3) const;
@@ -232,6 +245,8 @@ struct Impl {
     void buildFineSurfaces();
     void applyFineGeometry(Element& e) const;
     void buildRootGuide();
+    /// The root (in rootOrder) of a cluster at fraction u of its share of `prefix`.
+    uint32_t sampledRootIn(const std::vector<double>& prefix, const std::vector<uint32_t>& guide, NodeRef cluster, double u) const;
     void collectLeaves();
 
     // transfer.cpp
@@ -240,12 +255,16 @@ struct Impl {
     Rgb intensityBound(NodeRef r) const;
     double rhoMax(NodeRef r) const;
     void evaluateLink(Link& link) const;
+    int samplesOf(const Link& link) const;  ///< sample pairs (rays) of a link
     double transmittance(const Vec3& a, const Vec3& b, NodeRef s, NodeRef r) const;
 
     // refine.cpp
     void initialLinks();
     bool refinePass(double epsilon, double deadline);
     bool needsRefinement(const Link& link, double threshold) const;
+    /// Whether a link's ends are too close for a point-to-point estimate and what it could
+    /// carry is significant: refined without being evaluated (geometry and bounds only).
+    bool tooClose(const Link& link, double threshold) const;
     /// Estimated bytes of the solver's data after one more split with `linkCount` links.
     size_t bytesAfterSplit(size_t linkCount) const;
 

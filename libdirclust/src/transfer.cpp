@@ -29,11 +29,13 @@ uint64_t hashLink(uint64_t seed, NodeRef s, NodeRef r) {
 }
 
 /// Draws the roots of a cluster in proportion to their projected area toward `facing`
-/// (A·max(0, n·facing)): from a table over the roots in a small cluster, by rejection from
-/// area sampling in a large one. Not a cluster: nothing to draw.
+/// (A·max(0, n·facing)), times their radiosity if `byPower`: from a table over the roots
+/// in a small cluster, by rejection from area (power) sampling in a large one. Not a
+/// cluster: nothing to draw.
 class RootSampler {
 public:
-    RootSampler(const Impl& impl, NodeRef node, const Vec3& facing) : impl_(impl), facing_(facing) {
+    RootSampler(const Impl& impl, NodeRef node, const Vec3& facing, bool byPower)
+        : impl_(impl), facing_(facing), byPower_(byPower) {
         if (refKind(node) != NodeKind::Cluster) return;
         cluster_ = refIndex(node);
         const Cluster& c = impl.clusters[cluster_];
@@ -41,7 +43,7 @@ public:
         double acc = 0;
         for (uint32_t k = c.rootBegin; k < c.rootEnd; ++k) {
             const Element& e = impl.elements[impl.rootOrder[k]];
-            acc += e.area * std::max(0.0, dot(e.normal, facing));
+            acc += e.area * std::max(0.0, dot(e.normal, facing)) * (byPower ? e.radiosity.sum() : 1.0);
             cdf_[k - c.rootBegin] = acc;
         }
         if (acc > 0) tabulated_ = c.rootEnd - c.rootBegin;
@@ -56,10 +58,11 @@ public:
             return impl_.rootOrder[c.rootBegin + k];
         }
         const NodeRef node = makeRef(NodeKind::Cluster, cluster_);
-        uint32_t root = impl_.sampledRoot(node, u);
+        auto draw = [&](double v) { return byPower_ ? impl_.sampledRootByPower(node, v) : impl_.sampledRoot(node, v); };
+        uint32_t root = draw(u);
         for (int attempt = 0; attempt < 16; ++attempt) {
             if (rng.uniform() < std::max(0.0, dot(impl_.elements[root].normal, facing_))) break;
-            root = impl_.sampledRoot(node, rng.uniform());
+            root = draw(rng.uniform());
         }
         return root;
     }
@@ -79,6 +82,7 @@ private:
     static constexpr uint32_t kTabulated = 32;
     const Impl& impl_;
     Vec3 facing_;
+    bool byPower_;
     uint32_t cluster_ = kNone;
     double cdf_[kTabulated];
     uint32_t tabulated_ = 0;
@@ -275,6 +279,21 @@ double Impl::transmittance(const Vec3& a, const Vec3& b, NodeRef s, NodeRef r) c
     return std::exp(-opticalDepth);
 }
 
+int Impl::samplesOf(const Link& link) const {
+    int n = options.rays;
+    // Links refined from a partially visible parent get four times the rays: partial
+    // visibility is where the estimate is noisy. The decision uses the parent's samples,
+    // not the link's own, so the estimate stays unbiased.
+    if (link.boosted) n *= 4;
+    // Point lights' links carry the direct light, the largest transfers there are, and
+    // their only noise is visibility (the source is a point). Four times the rays: on
+    // `cubes`, where the spot's light reaches the inner faces through the gaps between the
+    // cubes, the face error went from 8.7% to 7.0% (twice the rays: 7.5%), for 12% more
+    // time.
+    if (refKind(link.source) == NodeKind::Light) n *= 4;
+    return std::min(n, 4096);  // the permutation tables' size
+}
+
 void Impl::evaluateLink(Link& link) const {
     const NodeRef s = link.source, r = link.receiver;
     const Vec3 cs = centerOf(s), cr = centerOf(r);
@@ -302,7 +321,12 @@ void Impl::evaluateLink(Link& link) const {
     // mean of 1/r² is taken over them: with points spread over the whole source, two cubes
     // a gap of 0.6 sides apart exchanged 0.19 of the light where the exact face-to-face
     // form factor is 0.36, and `cubes` lost a quarter of its interreflected light.
-    RootSampler receiverRoots(*this, r, -dir), sourceRoots(*this, s, dir);
+    // A cluster source's points are drawn by projected area times radiosity (B_i P_i(ω)),
+    // and its visibility tested in full (see the segments below). Before it has any
+    // radiosity (first pass, no emitter inside), by projected area, with the source part of
+    // the segments untested; the link is then evaluated again once it has.
+    const bool weighted = refKind(s) == NodeKind::Cluster && options.visibility == VisibilityMode::Rays && radiates(s);
+    RootSampler receiverRoots(*this, r, -dir, false), sourceRoots(*this, s, dir, weighted);
     // The object a receiver sample lies on, for the ray mask (a subdivision object's coarse
     // elements lie inside its limit surface and must not be shadowed by it).
     uint32_t sampleObject = kNone;
@@ -376,19 +400,31 @@ void Impl::evaluateLink(Link& link) const {
             if (control) *control = poly == es.corners.data() ? k : unoccluded(xs);
             return k;
         }
+        // A pair whose points face away from each other exchanges nothing, whatever the
+        // link's central direction says (the cosines are taken along it). Its ray would
+        // pass through the surfaces' own objects, which the ray mask leaves out: from the
+        // lit faces of a block of cubes to the part of the ceiling behind them, through
+        // the cubes (8% of the ceiling's light on `cubes`).
+        const Vec3 yx = x - ys.point;
+        if (refKind(s) != NodeKind::Light && dot(ys.normal, yx) <= 0) return 0.0;
+        if (dot(xs.normal, yx) >= 0) return 0.0;
         // Point-to-point factor 1/r², bounded as r → 0 by the disk form
-        // 1/(r² + P_s/π) so close objects can never gain energy.
-        double k = 1.0 / (lengthSquared(x - ys.point) + sourceArea * kInvPi);
+        // 1/(r² + P_s/π) so close objects can never gain energy: the on-axis form factor of
+        // a disk of the source's projected area, whose cosines it includes. (The cosines of
+        // each pair instead, with the disk form of one pair's share of P_s, were measured:
+        // the source's as an importance ratio to the cosine along the link, and the
+        // receiver's in full on a face or as a ratio on a cluster. That is exact for two
+        // facing squares at 1024 rays, but depends on the ray count through the disk term,
+        // and left the 4×4×4 block 5% and `cubes` 9% short of light; with the source's
+        // ratio only, the facing squares got 30% too much.)
+        double k = 1.0 / (lengthSquared(yx) + sourceArea * kInvPi);
         if (refKind(s) == NodeKind::Light && lights[refIndex(s)].type == LightType::Spot)
             k *= spotProfile(lights[refIndex(s)], dot(lights[refIndex(s)].direction, normalize(x - ys.point)));
         return k;
     };
     int blockedCount = 0;
     double tauSum = 0;
-    // Links refined from a partially visible parent get four times the rays: partial
-    // visibility is where the estimate is noisy. The decision uses the parent's samples,
-    // not the link's own, so the estimate stays unbiased.
-    const int total = (link.boosted ? 4 : 1) * n;
+    const int total = samplesOf(link);
     // Receiver and source points are jittered within strata (strata × strata cells of each
     // end's parameter square; stratum centres would alias with regular occluders, such as a
     // grid of cubes whose gaps line up with them). For the mean to be unbiased every sample
@@ -441,17 +477,23 @@ void Impl::evaluateLink(Link& link) const {
             const double eps = std::min(1e-4, 1e-6 * scale / std::max(len, 1e-300));
             double t0 = eps;
             const double t1 = 1 - eps;
-            // On the source side, the part of the segment inside a source cluster's bounds
-            // is not tested (paper 3.2: intra-cluster visibility is not treated; the
-            // cluster's intensity already counts only surfaces facing the receiver), or its
-            // surfaces facing away would shadow the ones that radiate. The receiver side is
-            // tested in full: clipping it too would deliver light to surfaces covered inside
-            // the receiver on top of the ones covering them, creating energy. (Testing the
-            // source side too, with the points drawn by projected area as above, was
-            // measured: on `cubes` the block then loses 23% of its light and the ceiling
-            // gets half of the reference's, since the surfaces a dense cluster shows are not
-            // as bright as the ones it hides; on a 4×4×4 block it was 1.2 points better.)
-            if (refKind(s) == NodeKind::Cluster) {
+            // The receiver side is tested in full: clipping it would deliver light to
+            // surfaces covered inside the receiver on top of the ones covering them,
+            // creating energy. The source side too: a cluster's I(ω) sums all its members,
+            // including the ones its other members hide from the receiver, and what reaches
+            // the receiver is I(ω) times the power-weighted visible fraction
+            // Σ_i B_i P_i(ω) V_i / Σ_i B_i P_i(ω), which the points drawn by B_i P_i(ω)
+            // estimate without weights: the surfaces a dense cluster shows are not as bright
+            // as the ones it hides (the tops of a block of cubes lit from the side), nor as
+            // dark. Paper 3.2 leaves intra-cluster visibility untreated, which is what testing
+            // only the part of the segment outside the source's bounds did: on `cubes` the
+            // ceiling got 30% too much light and the error did not fall with ε (12.5% at
+            // 1e-3, 11.4% at 1e-4). With the points drawn by projected area alone, the block
+            // lost 23% of its light and the ceiling half; weighting those by B in a ratio
+            // estimator was biased low at 4 rays (a bright member among dim ones is missed by
+            // most links): the ceiling 12% dark. Until the source has radiosity, the segment
+            // outside the source's bounds is tested, and the link evaluated again later.
+            if (refKind(s) == NodeKind::Cluster && !weighted) {
                 const Cluster& c = clusters[refIndex(s)];
                 t0 = std::max(t0, segmentExit(y, x - y, c.lo, c.hi));
             }
@@ -459,9 +501,23 @@ void Impl::evaluateLink(Link& link) const {
             seg.mask = segmentMask;
             seg.tFar = float(std::max(t0, t1));
         }
+        // Pairs with nothing to carry (facing away: intensity links only) cast no ray.
         uint8_t blocked[64];
+        int castIndex[64], cast = 0;
+        for (int j = 0; j < batch; ++j) {
+            blocked[j] = 0;
+            if (exact || kernel[j] > 0) castIndex[cast++] = j;
+        }
         if (options.visibility == VisibilityMode::Rays) {
-            visibility->occluded(segments, size_t(batch), blocked);
+            if (cast == batch) {
+                visibility->occluded(segments, size_t(batch), blocked);
+            } else if (cast > 0) {
+                Segment castSegments[64];
+                uint8_t castBlocked[64];
+                for (int c = 0; c < cast; ++c) castSegments[c] = segments[castIndex[c]];
+                visibility->occluded(castSegments, size_t(cast), castBlocked);
+                for (int c = 0; c < cast; ++c) blocked[castIndex[c]] = castBlocked[c];
+            }
             for (int j = 0; j < batch; ++j) {
                 const double v = blocked[j] ? 0.0 : 1.0;
                 blockedCount += blocked[j];
@@ -477,7 +533,7 @@ void Impl::evaluateLink(Link& link) const {
             }
         } else {
             for (int j = 0; j < batch; ++j) {
-                const double tau = transmittance(segments[j].origin, segments[j].origin + segments[j].direction, s, r);
+                const double tau = exact || kernel[j] > 0 ? transmittance(segments[j].origin, segments[j].origin + segments[j].direction, s, r) : 1.0;
                 tauSum += tau;
                 kmin = std::min(kmin, kernel[j]);
                 kmax = std::max(kmax, kernel[j]);
@@ -512,8 +568,9 @@ void Impl::evaluateLink(Link& link) const {
     link.spread = float(std::min(1.0, spread));
     // The oracle's transfer: the unoccluded kernel over n pairs drawn with another stream,
     // times the parent's visible fraction; the decision to refine then cannot select on
-    // this link's own visibility or kernel samples.
-    {
+    // this link's own visibility or kernel samples. (Kept when a link is evaluated again
+    // for its weights: `visible` is its own by then.)
+    if (link.evaluated == Link::Evaluated::No) {
         Rng oracleRng(hashLink(options.seed ^ 0x9E3779B97F4A7C15ull, s, r));
         double kernelSum = 0;
         for (int k = 0; k < n; ++k) {
@@ -528,7 +585,9 @@ void Impl::evaluateLink(Link& link) const {
     long q = std::lround(visibleFraction * 255);
     if (blockedCount > 0 && blockedCount < total) q = std::clamp(q, 1L, 254L);
     link.visible = uint8_t(std::clamp(q, 0L, 255L));
-    link.evaluated = true;
+    link.evaluated = weighted || refKind(s) != NodeKind::Cluster || options.visibility != VisibilityMode::Rays
+                         ? Link::Evaluated::Yes
+                         : Link::Evaluated::WithoutWeights;
 }
 
 }  // namespace dirclust::detail

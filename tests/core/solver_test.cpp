@@ -6,6 +6,7 @@
 
 #include "dirclust/error.h"
 #include "dirclust/form_factor.h"
+#include "dirclust/sh.h"
 #include "dirclust/solver.h"
 #include "test_scenes.h"
 
@@ -351,14 +352,80 @@ TEST(Solver, ClusterLinkBetweenNearbyCubesCarriesTheFaceToFaceFormFactor) {
     const Solution sol = solver.solution();
     const double exact = parallelRectanglesFormFactor(1, 1, gap);
     const double irradiance = radiosityOf(scene, sol, "receiver_4") / rho;  // face 4: x = lo, facing −x
-    // The intensity form estimates E = I_s(ω)·mean[1/(r² + P_s/π)] over pairs of points on
-    // the facing surfaces; the disk bound makes that 5.2% less than the exact F at this gap
-    // (quadrature of the same mean). 8% covers it, the order-16 projection's few percent
-    // and the noise of 1024 pairs (~1%, 3σ); measured: 2.2% low.
-    // With source points spread over all six faces of the emitter, as before, the link
-    // carried 0.188, 47% less than F.
-    EXPECT_NEAR(irradiance, exact, 0.08 * exact) << "F " << exact;
+    // The link's E is I_s(ω)·mean[1/(r² + P_s/π)] over pairs of points on the facing
+    // surfaces (the disk form: the on-axis form factor of a disk of the source's projected
+    // area), with I_s and P_s as the solver holds them: the order-16 truncations of the
+    // cube's Σ_faces T_n(ω) = Σ_l Â_l Y_l(n) Y_l(ω), evaluated along +x (a few per cent
+    // above 1 there). The expected value is that mean by quadrature over the two unit
+    // squares; it differs from F by the disk form's approximation at this gap (5% low).
+    double coeffs[shCount(16)] = {};
+    for (const Vec3& n : {Vec3{1, 0, 0}, Vec3{-1, 0, 0}, Vec3{0, 1, 0}, Vec3{0, -1, 0}, Vec3{0, 0, 1}, Vec3{0, 0, -1}})
+        shAddTangentSphere(16, n, 1.0, coeffs);
+    const double projected = shEvalSum(16, coeffs, Vec3{1, 0, 0});  // P_s(+x); I_s = B·P_s/π, B = 1
+    EXPECT_GT(projected, 1.0);
+    constexpr int q = 12;  // midpoint rule per coordinate: the integrand is smooth, error < 0.1%
+    double mean = 0;
+    for (int a = 0; a < q; ++a)
+        for (int b = 0; b < q; ++b)
+            for (int c = 0; c < q; ++c)
+                for (int d = 0; d < q; ++d) {
+                    const double dy = (a - c) / double(q), dz = (b - d) / double(q);
+                    mean += 1.0 / (gap * gap + dy * dy + dz * dz + projected * kInvPi);
+                }
+    const double expected = projected * kInvPi * mean / std::pow(q, 4);
+    // Tolerance: the noise of 1024 stratified pairs (~1%, 3σ).
+    EXPECT_NEAR(irradiance, expected, 0.03 * expected) << "F " << exact << ", disk-form mean " << expected;
+    // and the disk form stays within 8% of the exact form factor at this gap.
+    EXPECT_NEAR(expected / projected, exact, 0.08 * exact);
+    // With the points spread over all six faces of the emitter, as before, the link carried
+    // 0.188, 47% less than F.
     for (int f : {0, 1, 2, 3, 5}) EXPECT_LT(radiosityOf(scene, sol, "receiver_" + std::to_string(f)), 1e-3 * rho * exact) << f;
+}
+
+namespace {
+
+/// A lamp (0.5 × 0.5, facing +x) inside a black box (the +x wall left out if `open`), and a
+/// dim receiving box 3 away along +x.
+Scene lanternScene(bool open) {
+    Scene scene;
+    const uint32_t lamp = addMaterial(scene, "lamp", Rgb(0), Rgb(1 / kPi));
+    const uint32_t black = addMaterial(scene, "black", Rgb(0));
+    const uint32_t dim = addMaterial(scene, "dim", Rgb(0.01));
+    addQuad(scene, "lamp", lamp, {0, 0.25, 0.25}, {0, 0.75, 0.25}, {0, 0.75, 0.75}, {0, 0.25, 0.75});
+    addBox(scene, "box", black, {-0.5, 0, 0}, {0.5, 1, 1}, false);
+    if (open) scene.objects.erase(scene.objects.begin() + long(objectIndex(scene, "box_5")));  // the +x wall
+    addBox(scene, "receiver", dim, {3.5, 0, 0}, {4.5, 1, 1}, false);
+    return scene;
+}
+
+double lanternLight(bool open, Clustering clustering) {
+    const Scene scene = lanternScene(open);
+    SolverOptions opt;
+    opt.clustering = clustering;
+    opt.epsilon = 0.05;  // keeps the link between the lantern's cluster and the receiver's
+    opt.rays = 64;
+    Solver solver(scene, opt);
+    solver.solve();
+    if (clustering != Clustering::None) {
+        EXPECT_GT(solver.stats().clusterLinks, 0u);
+    }
+    return radiosityOf(scene, solver.solution(), "receiver_4");  // x = lo, facing the lantern
+}
+
+}  // namespace
+
+TEST(Solver, ClusterSourceIsShadowedByItsOwnSurfaces) {
+    // A cluster's I(ω) sums all its members, so a link from it must test the rays from its
+    // members through the rest of the cluster: a lamp shut inside a black box lights
+    // nothing. (Testing only the part of each ray outside the source cluster's bounds, as
+    // paper 3.2 leaves intra-cluster visibility, let the lamp's light through the walls.)
+    EXPECT_EQ(lanternLight(false, Clustering::Directional), 0.0);
+    // Opened toward the receiver, the cluster link carries what the element links without
+    // clustering do: 10% covers the point-to-point (disk-form) estimate at this distance
+    // (3 sizes of the lantern) and 64 rays' noise.
+    const double clustered = lanternLight(true, Clustering::Directional), exact = lanternLight(true, Clustering::None);
+    EXPECT_GT(exact, 0.0);
+    EXPECT_NEAR(clustered, exact, 0.10 * exact);
 }
 
 namespace {
