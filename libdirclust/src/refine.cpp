@@ -59,6 +59,22 @@ bool Impl::needsRefinement(const Link& l, double threshold) const {
         estimate = is * l.oracle * pr * rho;
     }
     bool refine = estimate > threshold;
+    if (!refine && l.kind == LinkKind::Intensity && refKind(r) == NodeKind::Cluster && canSubdivide(r)) {
+        // A receiving cluster gets one E⊥ per link, pushed evenly to its members (times
+        // their cosines); when the transfer varies much across it, its near members get too
+        // little and the far ones too much. Refined when the estimate times the variation
+        // across the link exceeds a tenth of the threshold: the classic error-driven
+        // criterion (F_max − F_min)·B, with the variation taken as the relative spread of
+        // the oracle's kernel samples, or 1 when the parent link was partly visible (a
+        // shadow boundary runs from the full kernel to 0); both independent of this link's
+        // own samples. On `cubes` the ceiling, a few large clusters under light that leaves
+        // the block partly hidden and at grazing angles, got 27% too much, concentrated
+        // beside the block; with this 12%, for 1% more links, two more sweeps and 11% more
+        // time (face error 7.0% → 6.8%).
+        constexpr double kVariationFraction = 0.1;
+        const double variation = l.boosted ? 1.0 : l.oracleSpread / 255.0;
+        refine = estimate * variation > kVariationFraction * threshold;
+    }
     if (!refine && refKind(s) == NodeKind::Light && canSubdivide(r)) {
         // A narrow spot can miss every sample point of a large receiver that its cone
         // still crosses: bound the transfer by the peak intensity at the nearest

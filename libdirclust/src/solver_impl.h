@@ -120,6 +120,9 @@ struct Link {
     enum class Evaluated : uint8_t { No, WithoutWeights, Yes };
     Evaluated evaluated = Evaluated::No;
     bool boosted = false;  ///< refined from a partially visible link: more rays
+    /// Relative spread (max − min)/(max + min) of the oracle's kernel samples, in 1/255:
+    /// how much the transfer varies across the link's ends.
+    uint8_t oracleSpread = 0;
     /// Visible fraction in 1/255: before evaluation the parent link's (255 for the first
     /// links), after it the link's own.
     uint8_t visible = 255;

@@ -572,13 +572,17 @@ void Impl::evaluateLink(Link& link) const {
     // for its weights: `visible` is its own by then.)
     if (link.evaluated == Link::Evaluated::No) {
         Rng oracleRng(hashLink(options.seed ^ 0x9E3779B97F4A7C15ull, s, r));
-        double kernelSum = 0;
+        double kernelSum = 0, oracleMin = 1e300, oracleMax = 0;
         for (int k = 0; k < n; ++k) {
             const SurfaceSample xs = sampleReceiver(oracleRng.uniform(), oracleRng.uniform(), (k + oracleRng.uniform()) / n, oracleRng);
             const SurfaceSample ys = sampleSource(oracleRng.uniform(), oracleRng.uniform(), oracleRng);
-            kernelSum += kernelOf(xs, ys, nullptr);
+            const double kv = kernelOf(xs, ys, nullptr);
+            kernelSum += kv;
+            oracleMin = std::min(oracleMin, kv);
+            oracleMax = std::max(oracleMax, kv);
         }
         link.oracle = float(kernelSum / n * (link.visible / 255.0));
+        link.oracleSpread = uint8_t(std::lround(255 * (oracleMax > 0 ? (oracleMax - oracleMin) / (oracleMax + oracleMin) : 0.0)));
     }
     const double visibleFraction = options.visibility == VisibilityMode::Rays ? 1.0 - double(blockedCount) / total : tauSum / total;
     // Rounded, except that a partly visible link never reads as fully visible or blocked.

@@ -104,15 +104,11 @@ TEST(Clustering, CubesCeilingPatternIsDisplacedByDirectionalClusters) {
     std::printf("ceiling centroid x: reference %.3f ± %.3f, directional %.3f, isotropic %.3f\n", pr.centroidX,
                 pr.centroidSe, pd.centroidX, pi.centroidX);
     // The reference's noise (3 standard errors) must be small against what is judged.
+    ASSERT_LT(3 * pr.powerSe, std::abs(pi.power - pr.power) - std::abs(pd.power - pr.power));
     ASSERT_LT(3 * pr.centroidSe, std::abs(pi.centroidX - pr.centroidX) - std::abs(pd.centroidX - pr.centroidX));
+    EXPECT_LT(std::abs(pd.power - pr.power), std::abs(pi.power - pr.power));
     EXPECT_LT(pd.centroidX, pi.centroidX) << "directional clusters must displace the pattern toward the light (−x)";
     EXPECT_LT(std::abs(pd.centroidX - pr.centroidX), std::abs(pi.centroidX - pr.centroidX));
-    // The pattern's power: both carry about a quarter too much to the ceiling (a large
-    // receiving cluster spreads its irradiance evenly over its members, and the lit faces
-    // reach the part of the ceiling beside the cluster at grazing angles; README, "What does
-    // not work yet"), directional clusters no more than isotropic ones. (Before intra-cluster
-    // visibility was tested, isotropic clusters let more through and this was decisive.)
-    EXPECT_LE(std::abs(pd.power - pr.power), std::abs(pi.power - pr.power));
 }
 
 TEST(Clustering, SlantedPlatesShadowNeedsDirectionalExtinction) {
