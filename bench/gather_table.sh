@@ -14,6 +14,7 @@ BIN="${BUILD_DIR:-build}/bin/dirclust"
 REF="${REFERENCE_DIR:-bench/results/references}"
 OUT=$(mktemp -d)
 trap 'rm -rf "$OUT"' EXIT
+source bench/report_value.sh
 
 declare -A SAMPLES=([cornell-box]=262144 [cubes]=2048)
 for scene in cornell-box cubes; do
@@ -23,7 +24,6 @@ for scene in cornell-box cubes; do
   fi
 done
 
-field() { grep -o "\"$2\": [0-9.e+-]*" "$1" | head -1 | awk '{print $2}'; }
 echo "| scene | gather | solver time (s, median of $RUNS) | solver memory (MiB) | cluster SH (MiB) | links | rel. RMS error |"
 echo "|---|---|---|---|---|---|---|"
 for scene in cornell-box cubes; do
@@ -31,15 +31,15 @@ for scene in cornell-box cubes; do
   for r in $(seq "$RUNS"); do
     for mode in immediate-push stored; do
       "$BIN" solve "examples/$scene/scene.json" --out "$OUT/$mode" --gather "$mode" --no-exports --quiet
-      times[$mode]+="$(field "$OUT/$mode/report.json" solver_total) "
+      times[$mode]+="$(value solver_total "$OUT/$mode/report.json") "
     done
   done
   for mode in immediate-push stored; do
     med=$(printf '%s\n' ${times[$mode]} | sort -g | awk '{a[NR]=$1} END{printf "%.3f", a[int((NR+1)/2)]}')
     report="$OUT/$mode/report.json"
-    mem=$(field "$report" solver | awk '{printf "%.1f", $1/1048576}')  # memory_bytes.solver (first match)
+    mem=$(value solver "$report" | awk '{printf "%.1f", $1/1048576}')
     sh=$(grep -A1 '"sh": {' "$report" | grep -o '"clusters": [0-9]*' | awk '{printf "%.2f", $2/1048576}')
-    links=$(grep -o '"links": [0-9]*' "$report" | head -1 | awk '{print $2}')
+    links=$(value links "$report")
     err=$("$BIN" compare "$OUT/$mode" "$REF/$scene" | grep -o '"rel_rms": [0-9.e+-]*' | tail -1 | awk '{printf "%.4f", $2}')
     echo "| $scene | $mode | $med | $mem | $sh | $links | $err |"
   done

@@ -10,6 +10,7 @@ RUNS="${1:-3}"
 BIN="${BUILD_DIR:-build}/bin/dirclust"
 SKIP=" ${PAPER_TABLE_SKIP:-} "
 OUT=$(mktemp -d)
+source bench/report_value.sh
 echo "| scene | polygons | clustering | links | time (s, median of $RUNS) | peak RSS (MiB) | solver memory (MiB) |"
 echo "|---|---|---|---|---|---|---|"
 for scene in simple cubes; do
@@ -21,14 +22,14 @@ for scene in simple cubes; do
     times=()
     for r in $(seq "$RUNS"); do
       "$BIN" solve "examples/$scene/scene.json" --out "$OUT/run" --clustering "$mode" --no-exports --quiet
-      times+=("$(grep -o '"solver_total": [0-9.e+-]*' "$OUT/run/report.json" | awk '{print $2}')")
+      times+=("$(value solver_total "$OUT/run/report.json")")
     done
     med=$(printf '%s\n' "${times[@]}" | sort -g | awk '{a[NR]=$1} END{printf "%.2f", a[int((NR+1)/2)]}')
-    polys=$(grep -o '"polygons": [0-9]*' "$OUT/run/report.json" | awk '{print $2}')
-    links=$(grep -o '"links": [0-9]*' "$OUT/run/report.json" | head -1 | awk '{print $2}')
+    polys=$(value polygons "$OUT/run/report.json")
+    links=$(value links "$OUT/run/report.json")
     # First match: memory_bytes.peak_rss / .solver (per_polygon repeats the keys further down).
-    rss=$(grep -o '"peak_rss": [0-9]*' "$OUT/run/report.json" | head -1 | awk '{printf "%.1f", $2/1048576}')
-    mem=$(grep -o '"solver": [0-9]*' "$OUT/run/report.json" | head -1 | awk '{printf "%.1f", $2/1048576}')
+    rss=$(value peak_rss "$OUT/run/report.json" | awk '{printf "%.1f", $1/1048576}')
+    mem=$(value solver "$OUT/run/report.json" | awk '{printf "%.1f", $1/1048576}')
     echo "| $scene | $polys | $mode | $links | $med | $rss | $mem |"
   done
 done

@@ -19,9 +19,7 @@ mkdir -p "$(dirname "$CSV")"
 WORK=$(mktemp -d)
 trap 'rm -rf "$WORK"' EXIT
 
-# value KEY FILE: the first number after "KEY": in a report.json (first match: the
-# per_polygon block repeats some keys further down).
-value() { grep -o "\"$1\": [0-9.e+-]*" "$2" | head -1 | awk '{print $2}'; }
+source bench/report_value.sh
 
 echo "polygons,mode,epsilon,links,elements,solver_s,wall_s,peak_rss_bytes,solver_bytes" > "$CSV"
 echo "| polygons | mode | links | links/polygon | solver (s) | wall (s) | µs/polygon (wall) | peak RSS (MiB) | bytes/polygon (RSS) |"

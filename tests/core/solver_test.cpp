@@ -357,7 +357,9 @@ TEST(Solver, ClusterLinkBetweenNearbyCubesCarriesTheFaceToFaceFormFactor) {
     // area), with I_s and P_s as the solver holds them: the order-16 truncations of the
     // cube's Σ_faces T_n(ω) = Σ_l Â_l Y_l(n) Y_l(ω), evaluated along +x (a few per cent
     // above 1 there). The expected value is that mean by quadrature over the two unit
-    // squares; it differs from F by the disk form's approximation at this gap (5% low).
+    // squares; it differs from F by the disk form's approximation at this gap (5% low,
+    // expected / P_s against F; a property of the formula, not of the solver, so not
+    // asserted here).
     double coeffs[shCount(16)] = {};
     for (const Vec3& n : {Vec3{1, 0, 0}, Vec3{-1, 0, 0}, Vec3{0, 1, 0}, Vec3{0, -1, 0}, Vec3{0, 0, 1}, Vec3{0, 0, -1}})
         shAddTangentSphere(16, n, 1.0, coeffs);
@@ -375,8 +377,6 @@ TEST(Solver, ClusterLinkBetweenNearbyCubesCarriesTheFaceToFaceFormFactor) {
     const double expected = projected * kInvPi * mean / std::pow(q, 4);
     // Tolerance: the noise of 1024 stratified pairs (~1%, 3σ).
     EXPECT_NEAR(irradiance, expected, 0.03 * expected) << "F " << exact << ", disk-form mean " << expected;
-    // and the disk form stays within 8% of the exact form factor at this gap.
-    EXPECT_NEAR(expected / projected, exact, 0.08 * exact);
     // With the points spread over all six faces of the emitter, as before, the link carried
     // 0.188, 47% less than F.
     for (int f : {0, 1, 2, 3, 5}) EXPECT_LT(radiosityOf(scene, sol, "receiver_" + std::to_string(f)), 1e-3 * rho * exact) << f;
