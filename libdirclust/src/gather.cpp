@@ -6,13 +6,30 @@
 #include <cstdlib>
 
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_sort.h>
 
 #include "solver_impl.h"
 
 namespace dirclust::detail {
 
 void Impl::sortLinks() {
-    std::stable_sort(links.begin(), links.end(), [](const Link& a, const Link& b) { return a.receiver < b.receiver; });
+    // By receiver, and in refinement order within a receiver (what a stable sort gives),
+    // through 8-byte keys sorted in parallel and one parallel gather of the links: the
+    // stable sort of the 40-byte links was serial, 2% of a `cubes` solve.
+    {
+        std::vector<uint64_t> keys(links.size());
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, links.size(), 4096), [&](const tbb::blocked_range<size_t>& range) {
+            for (size_t i = range.begin(); i != range.end(); ++i) keys[i] = uint64_t(links[i].receiver) << 32 | uint64_t(i);
+        });
+        tbb::parallel_sort(keys.begin(), keys.end());
+        LargeVector<Link>& sorted = spareLinks[0];
+        sorted.resize(links.size());
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, links.size(), 4096), [&](const tbb::blocked_range<size_t>& range) {
+            for (size_t i = range.begin(); i != range.end(); ++i) sorted[i] = links[uint32_t(keys[i])];
+        });
+        links.swap(sorted);
+        sorted.clear();
+    }
     linkBegin.clear();
     receivers.clear();
     for (uint32_t i = 0; i < links.size(); ++i)

@@ -124,8 +124,9 @@ bool Impl::tooClose(const Link& l, double threshold) const {
 size_t Impl::bytesAfterSplit(size_t linkCount) const {
     // What the solver holds once this split is made and the links are sorted, with the
     // transients: a vector that must grow holds its old and its new (doubled) buffer at
-    // once; during a wave the links exist twice (the wave and kept/next); each link then
-    // gets an impulse and CSR entries; each element a leaf entry.
+    // once; the links exist three times during refinement (the wave, kept and next, whose
+    // buffers are kept from pass to pass until the last); each link then gets an impulse
+    // and CSR entries; each element a leaf entry.
     auto grown = [](size_t size, size_t capacity, size_t added, size_t bytes) {
         if (size + added <= capacity) return capacity * bytes;
         const size_t next = std::max(size + added, 2 * capacity);
@@ -140,111 +141,135 @@ size_t Impl::bytesAfterSplit(size_t linkCount) const {
     const size_t embreeBytes = visibility ? size_t(visibility->bytes()) : 0;
     return clusterBytes + glossyBytes + embreeBytes + fineSurfaceBytes + grown(elements.size(), elements.capacity(), 4, sizeof(Element)) +
            elements.size() * (sizeof(uint32_t) + options.outputBytesPerLeaf) +
-           (linkCount + 4) * (2 * sizeof(Link) + sizeof(std::array<double, 3>) + sizeof(std::array<float, 4>) +
+           (linkCount + 4) * (3 * sizeof(Link) + sizeof(std::array<double, 3>) + sizeof(std::array<float, 4>) +
                                2 * sizeof(uint32_t));
 }
 
 bool Impl::refinePass(double epsilon, double deadline) {
     const double threshold = epsilon * std::max(emittedPower, 1e-300);
     updateRootPower();
-    std::vector<Link> wave;
+    // The link vectors of a pass reuse the buffers of the previous one (spareLinks): on
+    // `cubes` growing fresh ones cost a tenth of the solve in page faults and copies.
+    LargeVector<Link> wave, kept, next;
     wave.swap(links);
-    std::vector<Link> kept;
+    kept.swap(spareLinks[0]);
+    next.swap(spareLinks[1]);
+    kept.clear();
     kept.reserve(wave.size());
     bool refinedAny = false;
     bool stop = false;
+    // What becomes of each link of a wave, and where it goes (its slot in `kept`, or its
+    // first child's in `next`).
+    enum Action : uint8_t { Keep, SplitSource, SplitReceiver, SplitSelf };
+    std::vector<uint8_t> action;
+    std::vector<size_t> slot;
+    // The links that replace wave[i] (decided, with its end's children in place): calls
+    // emit(source, receiver, parent) for each, in order. Both the count and the fill use it.
+    auto forEachChild = [&](size_t i, auto&& emit) {
+        const Link& l = wave[i];
+        const NodeRef s = l.source, r = l.receiver;
+        if (action[i] == SplitSelf) {
+            // A cluster's self-link is always refined into links between its children.
+            const Cluster& c = clusters[refIndex(s)];
+            for (uint32_t a = 0; a < c.childCount; ++a)
+                for (uint32_t b = 0; b < c.childCount; ++b) {
+                    const NodeRef x = clusterChildren[c.firstChild + a], y = clusterChildren[c.firstChild + b];
+                    if (x == y && refKind(x) == NodeKind::Element) continue;  // planar: no self-transfer
+                    emit(x, y, false);
+                }
+            return;
+        }
+        const bool splitSource = action[i] == SplitSource;
+        const NodeRef split = splitSource ? s : r;
+        const bool isCluster = refKind(split) == NodeKind::Cluster;
+        const uint32_t first = isCluster ? clusters[refIndex(split)].firstChild : elements[refIndex(split)].firstChild;
+        const uint32_t count = isCluster ? clusters[refIndex(split)].childCount : elements[refIndex(split)].childCount;
+        for (uint32_t k = 0; k < count; ++k) {
+            const NodeRef child = isCluster ? clusterChildren[first + k] : makeRef(NodeKind::Element, first + k);
+            const NodeRef cs = splitSource ? child : s, cr = splitSource ? r : child;
+            if (cs == cr && refKind(cs) == NodeKind::Element) continue;
+            emit(cs, cr, true);
+        }
+    };
     while (!wave.empty()) {
         // The refinement oracle of every link, in parallel: links whose ends are too close
         // are refined as they are; the others are evaluated first (form factors and
         // visibility rays; again, once there are weights, if evaluated without) and refined
-        // on their transfer. The splits, which create elements and links, then follow in
-        // wave order.
-        std::vector<uint8_t> wantsRefinement(wave.size(), 0);
+        // on their transfer. A refined link splits the larger end that can be split.
+        action.assign(wave.size(), Keep);
         tbb::parallel_for(tbb::blocked_range<size_t>(0, wave.size(), 64), [&](const tbb::blocked_range<size_t>& range) {
             for (size_t i = range.begin(); i != range.end(); ++i) {
                 Link& l = wave[i];
-                if (l.source == l.receiver) continue;
-                if (tooClose(l, threshold)) {
-                    wantsRefinement[i] = 1;
+                const NodeRef s = l.source, r = l.receiver;
+                if (s == r) {
+                    action[i] = SplitSelf;
                     continue;
                 }
-                if (l.evaluated == Link::Evaluated::No ||
-                    (l.evaluated == Link::Evaluated::WithoutWeights && radiates(l.source)))
-                    evaluateLink(l);
-                wantsRefinement[i] = needsRefinement(l, threshold);
+                bool refine = tooClose(l, threshold);
+                if (!refine) {
+                    if (l.evaluated == Link::Evaluated::No || (l.evaluated == Link::Evaluated::WithoutWeights && radiates(s)))
+                        evaluateLink(l);
+                    refine = needsRefinement(l, threshold);
+                }
+                if (!refine) continue;
+                const bool sOk = canSubdivide(s), rOk = canSubdivide(r);
+                if (!sOk && !rOk) continue;
+                action[i] = sOk && (!rOk || radiusOf(s) > radiusOf(r)) ? SplitSource : SplitReceiver;
             }
         });
-        std::vector<Link> next;
+        // In wave order, the one part that must be serial: the limits, the splits of
+        // elements (which create elements), and the slots of the new links; the links are
+        // then written in parallel, so the result does not depend on threads.
+        slot.resize(wave.size());
+        size_t keptCount = kept.size(), nextCount = 0;
         for (size_t i = 0; i < wave.size(); ++i) {
-            Link& l = wave[i];
-            const NodeRef s = l.source, r = l.receiver;
-            if (s == r) {
-                // A cluster's self-link is always refined into links between its children.
-                const Cluster& c = clusters[refIndex(s)];
-                for (uint32_t i = 0; i < c.childCount; ++i)
-                    for (uint32_t j = 0; j < c.childCount; ++j) {
-                        const NodeRef a = clusterChildren[c.firstChild + i], b = clusterChildren[c.firstChild + j];
-                        if (a == b && refKind(a) == NodeKind::Element) continue;  // planar: no self-transfer
-                        Link child;
-                        child.source = a;
-                        child.receiver = b;
-                        next.push_back(child);
-                    }
-                refinedAny = true;
-                continue;
-            }
-            if (!stop && (uint64_t(kept.size() + next.size()) >= options.maxLinks ||
-                          (options.maxMemoryBytes > 0 &&
-                           bytesAfterSplit(kept.size() + next.size() + (wave.size() - i)) > options.maxMemoryBytes))) {
+            if (action[i] != SplitSelf && action[i] != Keep && !stop &&
+                (uint64_t(keptCount + nextCount) >= options.maxLinks ||
+                 (options.maxMemoryBytes > 0 && bytesAfterSplit(keptCount + nextCount + (wave.size() - i)) > options.maxMemoryBytes))) {
                 // One more split could take the hierarchy past the limit: keep every
                 // remaining link as it is (a valid, coarser solution).
                 stop = true;
                 stats.memoryLimited = true;
             }
-            if (stop) {
-                kept.push_back(l);
-                continue;
-            }
-            const bool refine = wantsRefinement[i];
-            if (!refine) {
-                kept.push_back(l);
-                continue;
-            }
-            // Subdivide the larger end that can be subdivided.
-            const bool sOk = canSubdivide(s), rOk = canSubdivide(r);
-            if (!sOk && !rOk) {
-                kept.push_back(l);
-                continue;
-            }
-            const bool splitSource = sOk && (!rOk || radiusOf(s) > radiusOf(r));
-            const NodeRef split = splitSource ? s : r;
-            uint32_t first, count;
-            bool isCluster = refKind(split) == NodeKind::Cluster;
-            if (!isCluster) {
-                subdivideElement(refIndex(split));
-                const Element& e = elements[refIndex(split)];
-                if (e.childCount == 0) {
-                    kept.push_back(l);
-                    continue;
+            if (stop && action[i] != SplitSelf) action[i] = Keep;
+            if (action[i] == SplitSource || action[i] == SplitReceiver) {
+                const NodeRef split = action[i] == SplitSource ? wave[i].source : wave[i].receiver;
+                if (refKind(split) == NodeKind::Element) {
+                    subdivideElement(refIndex(split));
+                    if (elements[refIndex(split)].childCount == 0) action[i] = Keep;
                 }
-                first = e.firstChild;
-                count = e.childCount;
-            } else {
-                first = clusters[refIndex(split)].firstChild;
-                count = clusters[refIndex(split)].childCount;
             }
-            for (uint32_t k = 0; k < count; ++k) {
-                const NodeRef child = isCluster ? clusterChildren[first + k] : makeRef(NodeKind::Element, first + k);
-                Link c;
-                c.source = splitSource ? child : s;
-                c.receiver = splitSource ? r : child;
-                c.boosted = raysPartlyBlocked(l) || l.boosted;
-                c.visible = l.visible;
-                if (c.source == c.receiver && refKind(c.source) == NodeKind::Element) continue;
-                next.push_back(c);
+            if (action[i] == Keep) {
+                slot[i] = keptCount++;
+                continue;
             }
+            slot[i] = nextCount;
+            forEachChild(i, [&](NodeRef, NodeRef, bool) { ++nextCount; });
             refinedAny = true;
         }
+        kept.resize(keptCount);
+        next.clear();
+        next.resize(nextCount);
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, wave.size(), 256), [&](const tbb::blocked_range<size_t>& range) {
+            for (size_t i = range.begin(); i != range.end(); ++i) {
+                const Link& l = wave[i];
+                if (action[i] == Keep) {
+                    kept[slot[i]] = l;
+                    continue;
+                }
+                size_t out = slot[i];
+                const bool boosted = raysPartlyBlocked(l) || l.boosted;
+                forEachChild(i, [&](NodeRef cs, NodeRef cr, bool inherits) {
+                    Link& c = next[out++];  // default-constructed by the resize
+                    c.source = cs;
+                    c.receiver = cr;
+                    if (inherits) {
+                        c.boosted = boosted;
+                        c.visible = l.visible;
+                    }
+                });
+            }
+        });
         wave.swap(next);
         if (deadline > 0 && elapsed() > deadline && !stop) {
             stop = true;
@@ -258,7 +283,15 @@ bool Impl::refinePass(double epsilon, double deadline) {
             if (kept[i].evaluated == Link::Evaluated::No && kept[i].source != kept[i].receiver) evaluateLink(kept[i]);
     });
     links.swap(kept);
+    wave.clear();
+    next.clear();
+    spareLinks[0].swap(wave);
+    spareLinks[1].swap(next);
     return refinedAny;
+}
+
+void Impl::releaseRefinementBuffers() {
+    for (LargeVector<Link>& spare : spareLinks) LargeVector<Link>().swap(spare);
 }
 
 }  // namespace dirclust::detail

@@ -220,8 +220,9 @@ void Solver::solve(const ProgressCallback& progress) {
         d.sortLinks();
         d.computeClosure();
         d.stats.refinementPasses = pass + 1;
-        refineTime += d.elapsed() - t0;
         const bool finalPass = (eps <= opt.epsilon && (!refined || settled)) || d.stats.budgetExhausted || d.stats.memoryLimited;
+        if (finalPass) d.releaseRefinementBuffers();
+        refineTime += d.elapsed() - t0;
         // Sweeps: a few per intermediate pass (enough to inform the next refinement), to
         // convergence on the final one.
         const double t1 = d.elapsed();

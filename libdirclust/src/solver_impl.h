@@ -11,8 +11,13 @@
 #include "dirclust/glossy.h"
 #include "dirclust/solver.h"
 #include "dirclust/visibility.h"
+#include "large_buffer.h"
 
 namespace dirclust::detail {
+
+/// The solver's large arrays (huge pages: large_buffer.h).
+template <class T>
+using LargeVector = std::vector<T, LargeBufferAllocator<T>>;
 
 /// A node reference: 2 kind bits and a 30-bit index.
 using NodeRef = uint32_t;
@@ -135,7 +140,7 @@ struct Impl {
     SolverStats stats;
     std::unique_ptr<Visibility> visibility;
 
-    std::vector<Element> elements;
+    LargeVector<Element> elements;
     std::vector<uint32_t> roots;      ///< root element indices in object/face order
     std::vector<uint32_t> rootOrder;  ///< root element indices in cluster-tree order
     std::vector<double> rootAreaPrefix;  ///< prefix sums of area over rootOrder
@@ -181,14 +186,16 @@ struct Impl {
     uint32_t addGlossySlot(uint32_t element, uint32_t frameHint);
     void glossyOutgoing(uint32_t slot, const double* incidentSurface, const double* incidentLight, float closure);
 
-    std::vector<Link> links;
+    LargeVector<Link> links;
+    /// Buffers the refinement passes (and the sort) reuse, released after the last pass.
+    std::array<LargeVector<Link>, 2> spareLinks;
     std::vector<uint32_t> linkBegin;  ///< CSR over receivers after sortLinks()
     std::vector<NodeRef> receivers;   ///< receiver of each CSR row
-    std::vector<std::array<double, 3>> impulse;  ///< E⊥ per link (immediate push)
+    LargeVector<std::array<double, 3>> impulse;  ///< E⊥ per link (immediate push)
     std::vector<uint32_t> clusterLinkBegin;  ///< per cluster: its links in `links`
     uint32_t firstClusterLink = 0;           ///< links[firstClusterLink..] have cluster receivers
     /// Per cluster-receiver link (from firstClusterLink): direction, and 1 if from a light.
-    std::vector<std::array<float, 4>> pushDirection;
+    LargeVector<std::array<float, 4>> pushDirection;
     std::vector<uint32_t> elementLinkBegin;
     std::vector<uint32_t> leaves;
 
@@ -264,6 +271,7 @@ struct Impl {
     // refine.cpp
     void initialLinks();
     bool refinePass(double epsilon, double deadline);
+    void releaseRefinementBuffers();
     bool needsRefinement(const Link& link, double threshold) const;
     /// Whether a link's ends are too close for a point-to-point estimate and what it could
     /// carry is significant: refined without being evaluated (geometry and bounds only).
