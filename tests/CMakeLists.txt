@@ -20,6 +20,8 @@ function(dirclust_layer_tests layer)
 endfunction()
 
 dirclust_layer_tests(core dirclust embree)
+# The push and refinement tests check the solver's internals (detail::Impl).
+target_include_directories(core_tests PRIVATE ${PROJECT_SOURCE_DIR}/libdirclust/src)
 dirclust_layer_tests(importers dirclust dirclust_importers OpenMeshCore dirclust_opensubdiv)
 dirclust_layer_tests(exporters dirclust dirclust_importers dirclust_exporters embree
   OpenMeshCore OpenEXR::OpenEXR OpenColorIO::OpenColorIO)

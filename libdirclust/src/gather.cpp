@@ -130,13 +130,13 @@ void Impl::gather(bool unit) {
 constexpr double kSameNormal = 1 - 1e-12;
 
 void Impl::pushFromClusters(uint32_t leafCluster, const Vec3& nrm, Rgb& surface, Rgb& light, int gorder, double* gs,
-                            double* gl, double* y) const {
+                            double* gl, double* y, uint32_t stop) const {
     const size_t gn = gorder >= 0 ? size_t(shCount(gorder)) : 0;
     // Local sums (the references could alias the arrays read here, which would keep the
     // compiler storing them at every link), and the links' directions from the compact
     // pushDirection array (a quarter of a Link's bytes: this loop is memory-bound).
     double s0 = 0, s1 = 0, s2 = 0, l0 = 0, l1 = 0, l2 = 0;
-    for (uint32_t c = leafCluster; c != kNone; c = clusters[c].parent) {
+    for (uint32_t c = leafCluster; c != stop; c = clusters[c].parent) {
         const uint32_t end = clusterLinkBegin[c + 1];
         for (uint32_t li = clusterLinkBegin[c]; li < end; ++li) {
             const std::array<float, 4>& d = pushDirection[li - firstClusterLink];
@@ -183,17 +183,48 @@ void Impl::pushPull(bool unit) {
     // normal and cluster chain, so it is computed once per root element and shared by the
     // root's leaves that keep its normal (all of them on a planar face): 3.4× fewer walks
     // over the cluster links on `cubes`. Glossy leaves keep the directions themselves.
+    // Further, where a cluster has fewer distinct normals below it than roots (its normal
+    // slots, buildNormalSlots), its links are summed once per normal, top-down one level at
+    // a time, instead of once per root: on `cubes` (six normals) the push was a tenth of
+    // the solve.
     bool rootsFirst = !stored;
     for (size_t i = 0; rootsFirst && i < roots.size(); ++i) rootsFirst = roots[i] == i;  // root i is element i
     std::vector<std::array<Rgb, 2>> rootPush;
     if (rootsFirst) {
+        slotPush.resize(slotNormal.size());
+        for (size_t depth = 0; depth + 1 < levelSlotBegin.size(); ++depth) {
+            tbb::parallel_for(tbb::blocked_range<size_t>(levelSlotBegin[depth], levelSlotBegin[depth + 1], 16),
+                              [&](const tbb::blocked_range<size_t>& range) {
+                double y[shCount(kMaxShOrder)];
+                for (size_t j = range.begin(); j != range.end(); ++j) {
+                    const uint32_t c = slotCluster[j], p = clusters[c].parent;
+                    Rgb s, l;
+                    if (slotParent[j] != kNone) {
+                        s = slotPush[slotParent[j]][0];
+                        l = slotPush[slotParent[j]][1];
+                    } else if (p != kNone) {
+                        pushFromClusters(p, slotNormal[j], s, l, -1, nullptr, nullptr, y);  // ancestors without slots
+                    }
+                    pushFromClusters(c, slotNormal[j], s, l, -1, nullptr, nullptr, y, p);
+                    slotPush[j] = {s, l};
+                }
+            });
+        }
         rootPush.resize(roots.size());
         tbb::parallel_for(tbb::blocked_range<size_t>(0, roots.size(), 64), [&](const tbb::blocked_range<size_t>& range) {
             double y[shCount(kMaxShOrder)];
             for (size_t r = range.begin(); r != range.end(); ++r) {
                 const Element& e = elements[r];
                 if (e.cluster == kNone) continue;
-                pushFromClusters(e.cluster, e.normal, rootPush[r][0], rootPush[r][1], -1, nullptr, nullptr, y);
+                // The clusters below the first one with slots, then that one's slot.
+                const uint32_t slot = rootSlot[r];
+                std::array<Rgb, 2>& push = rootPush[r];
+                pushFromClusters(e.cluster, e.normal, push[0], push[1], -1, nullptr, nullptr, y,
+                                 slot != kNone ? slotCluster[slot] : kNone);
+                if (slot != kNone) {
+                    push[0] += slotPush[slot][0];
+                    push[1] += slotPush[slot][1];
+                }
             }
         });
     }
@@ -352,6 +383,103 @@ void Impl::updateClampScale(uint32_t slot) {
         const double power = std::sqrt(4 * kPi) * out[size_t(ch) * n];
         glossyClampScale[slot][size_t(ch)] = clamped[size_t(ch)] > 0 && power > 0 ? std::min(1.0, power / clamped[size_t(ch)]) : 1.0;
     }
+}
+
+void Impl::buildNormalSlots() {
+    // A cluster's distinct normals (to within kSameNormal) are merged from its children's,
+    // bottom-up; it gets slots if it has fewer of them than roots below it (the push then
+    // sums its links fewer times), and at most kMaxSlots (curved surfaces have as many
+    // normals as faces: such a cluster and the ones above it are walked per root as before).
+    constexpr size_t kMaxSlots = 32;
+    slotNormal.clear();
+    slotCluster.clear();
+    slotParent.clear();
+    std::vector<std::vector<Vec3>> normals(clusters.size());
+    std::vector<uint8_t> tooMany(clusters.size(), 0);
+    std::vector<uint32_t> slotBegin(clusters.size(), kNone);
+    auto find = [](const std::vector<Vec3>& list, const Vec3& n) {
+        for (size_t k = 0; k < list.size(); ++k)
+            if (dot(list[k], n) >= kSameNormal) return uint32_t(k);
+        return kNone;
+    };
+    // Slots are appended deepest level first; levelEnd[d] is where level d's end.
+    std::vector<uint32_t> levelEnd(clusterLevels.size(), 0);
+    for (size_t depth = clusterLevels.size(); depth-- > 0;) {
+        for (const uint32_t ci : clusterLevels[depth]) {
+            const Cluster& c = clusters[ci];
+            std::vector<Vec3>& list = normals[ci];
+            auto merge = [&](const Vec3& n) {
+                if (find(list, n) == kNone) list.push_back(n);
+                if (list.size() > kMaxSlots) tooMany[ci] = 1;
+            };
+            for (uint32_t k = 0; k < c.childCount && !tooMany[ci]; ++k) {
+                const NodeRef child = clusterChildren[c.firstChild + k];
+                if (refKind(child) == NodeKind::Element) {
+                    merge(elements[refIndex(child)].normal);
+                    continue;
+                }
+                const uint32_t cc = refIndex(child);
+                if (tooMany[cc]) tooMany[ci] = 1;
+                for (size_t j = 0; j < normals[cc].size() && !tooMany[ci]; ++j) merge(normals[cc][j]);
+            }
+            if (!tooMany[ci] && list.size() < size_t(c.rootEnd - c.rootBegin)) {
+                slotBegin[ci] = uint32_t(slotNormal.size());
+                for (const Vec3& n : list) {
+                    slotNormal.push_back(n);
+                    slotCluster.push_back(ci);
+                    slotParent.push_back(kNone);
+                }
+            }
+            // The children's lists are not needed any more; their slots get this cluster's.
+            for (uint32_t k = 0; k < c.childCount; ++k) {
+                const NodeRef child = clusterChildren[c.firstChild + k];
+                if (refKind(child) != NodeKind::Cluster) continue;
+                const uint32_t cc = refIndex(child);
+                if (slotBegin[cc] != kNone && slotBegin[ci] != kNone)
+                    for (size_t j = 0; j < normals[cc].size(); ++j)
+                        slotParent[slotBegin[cc] + j] = slotBegin[ci] + find(list, normals[cc][j]);
+                std::vector<Vec3>().swap(normals[cc]);
+            }
+            if (tooMany[ci]) std::vector<Vec3>().swap(list);
+        }
+        levelEnd[depth] = uint32_t(slotNormal.size());
+    }
+    // Each root's first cluster with slots, and its slot there.
+    rootSlot.assign(roots.size(), kNone);
+    for (size_t r = 0; r < roots.size(); ++r) {
+        const Element& e = elements[roots[r]];
+        uint32_t c = e.cluster;
+        while (c != kNone && slotBegin[c] == kNone) c = clusters[c].parent;
+        if (c == kNone) continue;
+        for (uint32_t j = slotBegin[c]; j < slotNormal.size() && slotCluster[j] == c; ++j)
+            if (dot(slotNormal[j], e.normal) >= kSameNormal) {
+                rootSlot[r] = j;
+                break;
+            }
+    }
+    // Renumber the slots level by level, level 0 first (the order the push runs them in).
+    const size_t count = slotNormal.size();
+    std::vector<uint32_t> renumber(count);
+    levelSlotBegin.assign(clusterLevels.size() + 1, 0);
+    size_t at = 0;
+    for (size_t d = 0; d < clusterLevels.size(); ++d) {
+        const uint32_t begin = d + 1 < clusterLevels.size() ? levelEnd[d + 1] : 0;
+        levelSlotBegin[d] = uint32_t(at);
+        for (uint32_t j = begin; j < levelEnd[d]; ++j) renumber[j] = uint32_t(at++);
+    }
+    levelSlotBegin[clusterLevels.size()] = uint32_t(at);
+    std::vector<Vec3> slotNormals(count);
+    std::vector<uint32_t> owners(count), parents(count);
+    for (size_t j = 0; j < count; ++j) {
+        slotNormals[renumber[j]] = slotNormal[j];
+        owners[renumber[j]] = slotCluster[j];
+        parents[renumber[j]] = slotParent[j] == kNone ? kNone : renumber[slotParent[j]];
+    }
+    slotNormal.swap(slotNormals);
+    slotCluster.swap(owners);
+    slotParent.swap(parents);
+    for (uint32_t& s : rootSlot)
+        if (s != kNone) s = renumber[s];
 }
 
 void Impl::pullClusters(bool unit) {

@@ -163,6 +163,7 @@ void Impl::build() {
         });
     }
     pullClusters(false);
+    buildNormalSlots();
 }
 
 Solver::Solver(const Scene& scene, const SolverOptions& options)

@@ -286,7 +286,14 @@ struct Impl {
     /// Irradiance pushed to a surface of normal `nrm` below `leafCluster` by the links of the
     /// clusters above it (immediate push); with gorder >= 0 also its incident D (glossy).
     void pushFromClusters(uint32_t leafCluster, const Vec3& nrm, Rgb& surface, Rgb& light, int gorder, double* gs,
-                          double* gl, double* y) const;
+                          double* gl, double* y, uint32_t stop = kNone) const;  ///< up to, not including, `stop`
+    /// The normal slots of the push (gather.cpp): per slot its normal, cluster, and slot in
+    /// the parent cluster (kNone if the parent has none); per root its slot in the first
+    /// cluster above it that has slots (kNone if none); slots by level, level 0 first.
+    void buildNormalSlots();
+    std::vector<Vec3> slotNormal;
+    std::vector<uint32_t> slotCluster, slotParent, rootSlot, levelSlotBegin;
+    std::vector<std::array<Rgb, 2>> slotPush;  ///< per slot, this sweep: surface and light irradiance
     void pullElements();
     void pullClusters(bool unit);
     void pullCluster(uint32_t cluster);  ///< one cluster's I(ω) and bound from its children

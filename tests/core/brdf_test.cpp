@@ -109,10 +109,9 @@ TEST(Brdf, PhongWithoutSpecularIsLambertian) {
         const BrdfSample sp = sampleBrdf(p, kNormal, wo, a, b, c);
         EXPECT_EQ(sl.wi, sp.wi) << i;
         EXPECT_DOUBLE_EQ(sl.weight.r, sp.weight.r) << i;
-        if (dot(wi, kNormal) > 0)
-            EXPECT_DOUBLE_EQ(directionalAlbedo(l, kNormal, wi, 64).r,
-                             directionalAlbedo(p, kNormal, wi, 64).r)
-                << i;
+        if (dot(wi, kNormal) > 0) {
+            EXPECT_DOUBLE_EQ(directionalAlbedo(l, kNormal, wi, 64).r, directionalAlbedo(p, kNormal, wi, 64).r) << i;
+        }
     }
     EXPECT_DOUBLE_EQ(directionalAlbedo(l, kNormal, kNormal, 1).r, 0.6);
 }
