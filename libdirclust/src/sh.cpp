@@ -30,10 +30,36 @@ const ShTables& tables() {
     return t;
 }
 
+/// Orders 0-2 (the default cluster order: a quarter of the solver's SH evaluations are
+/// in the gather's hot loop) unrolled, with the same operations as the recurrence below, so
+/// the values are bit for bit the same.
+template <typename T>
+void evaluateLow(int order, const Vec3& w, T* out, const ShTables& t) {
+    const auto& k = t.normalisation;
+    out[0] = T(k[0] * 1.0);
+    if (order == 0) return;
+    const double z = w.z;
+    // m = 0: P̃_1 = z, P̃_2 = (3 z P̃_1 − 1)/2; m = 1: P̃ = 1, 3 z; m = 2: P̃ = 3.
+    out[shIndex(1, 0)] = T(k[size_t(shIndex(1, 0))] * (z * 1 * 1.0));
+    const double c1 = 1 * w.x - 0 * w.y, s1 = 1 * w.y + 0 * w.x;
+    out[shIndex(1, 1)] = T(k[size_t(shIndex(1, 1))] * 1.0 * c1);
+    out[shIndex(1, -1)] = T(k[size_t(shIndex(1, 1))] * 1.0 * s1);
+    if (order == 1) return;
+    const double p20 = ((2 * 2 - 1) * z * (z * 1 * 1.0) - (2 + 0 - 1) * 1.0) / (2 - 0);
+    out[shIndex(2, 0)] = T(k[size_t(shIndex(2, 0))] * p20);
+    const double p21 = z * (2 * 1 + 1) * 1.0;
+    out[shIndex(2, 1)] = T(k[size_t(shIndex(2, 1))] * p21 * c1);
+    out[shIndex(2, -1)] = T(k[size_t(shIndex(2, 1))] * p21 * s1);
+    const double c2 = c1 * w.x - s1 * w.y, s2 = c1 * w.y + s1 * w.x;
+    out[shIndex(2, 2)] = T(k[size_t(shIndex(2, 2))] * 3.0 * c2);
+    out[shIndex(2, -2)] = T(k[size_t(shIndex(2, 2))] * 3.0 * s2);
+}
+
 template <typename T>
 void evaluate(int order, const Vec3& w, T* out) {
     DC_CHECK(order >= 0 && order <= kMaxShOrder);
     const ShTables& t = tables();
+    if (order <= 2) return evaluateLow(order, w, out, t);
     const double z = w.z;
     // Re/Im of (x + iy)^m = sin^m θ·(cos mφ, sin mφ); P̃_l^m = P_l^m / sin^m θ by recurrence.
     double cm = 1, sm = 0;

@@ -41,6 +41,27 @@ TEST(Sh, OrthonormalByQuadrature) {
     }
 }
 
+TEST(Sh, LowOrdersUnrolledAgreeBitForBitWithTheRecurrence) {
+    // Orders 0-2 are unrolled (sh.cpp) with the recurrence's own operations; order 3 runs the
+    // recurrence, whose first nine values are the same terms: equal, not merely close.
+    for (int k = 0; k < 2000; ++k) {
+        const double t = std::acos(1 - 2 * (k + 0.5) / 2000), p = 2.399963229728653 * k;  // golden-angle spiral
+        const Vec3 w{std::sin(t) * std::cos(p), std::sin(t) * std::sin(p), std::cos(t)};
+        double full[16], low[9];
+        float fullF[16], lowF[9];
+        shEvaluate(3, w, full);
+        shEvaluate(3, w, fullF);
+        for (int order = 0; order <= 2; ++order) {
+            shEvaluate(order, w, low);
+            shEvaluate(order, w, lowF);
+            for (int i = 0; i < shCount(order); ++i) {
+                ASSERT_EQ(low[i], full[i]) << "order " << order << " index " << i << " direction " << k;
+                ASSERT_EQ(lowF[i], fullF[i]) << "order " << order << " index " << i << " direction " << k;
+            }
+        }
+    }
+}
+
 TEST(Sh, SignConventionNoCondonShortley) {
     // Documented in sh.h: Y_1,-1 ∝ +y, Y_10 ∝ +z, Y_11 ∝ +x, and Y_22 ∝ +(x²−y²).
     double y[9];
