@@ -39,6 +39,10 @@ struct Rng {
         return z ^ (z >> 31);
     }
     double uniform() { return double(next() >> 11) * (1.0 / 9007199254740992.0); }
+    /// An integer in [0, n): the high half of (next()'s top 32 bits)·n (Lemire), without the
+    /// 64-bit division of next() % n, which the per-link shuffles spent ~40 cycles a draw
+    /// on. Bias below n/2^32 (1e-6 for the shuffles' n <= 4096).
+    uint32_t below(uint32_t n) { return uint32_t(((next() >> 32) * uint64_t(n)) >> 32); }
 };
 
 struct Element {

@@ -436,16 +436,20 @@ void Impl::evaluateLink(Link& link) const {
     // ray count that is not a square, such as 8, never sampled the last cells.)
     const int cells = strata * strata;
     const double cellArea = exact ? elements[refIndex(s)].area / cells : 0.0;
-    const int receiverOffset = int(rng.next() % uint64_t(cells)), sourceOffset = int(rng.next() % uint64_t(cells));
+    const int receiverOffset = int(rng.below(uint32_t(cells))), sourceOffset = int(rng.below(uint32_t(cells)));
     std::array<uint16_t, 4 * 1024> sourcePerm, rootPerm;
     for (int k = 0; k < total; ++k) sourcePerm[size_t(k)] = rootPerm[size_t(k)] = uint16_t(k);
     for (int k = total - 1; k > 0; --k) {
-        std::swap(sourcePerm[size_t(k)], sourcePerm[size_t(rng.next() % uint64_t(k + 1))]);
-        std::swap(rootPerm[size_t(k)], rootPerm[size_t(rng.next() % uint64_t(k + 1))]);
+        std::swap(sourcePerm[size_t(k)], sourcePerm[rng.below(uint32_t(k + 1))]);
+        std::swap(rootPerm[size_t(k)], rootPerm[rng.below(uint32_t(k + 1))]);
     }
     {
     for (int base = 0; base < total; base += 64) {
         const int batch = std::min(64, total - base);
+        // With rays, only pairs with something to carry (facing away: intensity links only)
+        // get a segment, packed in order (castIndex: their pairs).
+        const bool rays = options.visibility == VisibilityMode::Rays;
+        int castIndex[64], cast = 0;
         for (int j = 0; j < batch; ++j) {
             const int k = base + j;
             const int rc = (k + receiverOffset) % cells, sc = (sourcePerm[size_t(k)] + sourceOffset) % cells;
@@ -469,7 +473,9 @@ void Impl::evaluateLink(Link& link) const {
                 const double cy = std::max(0.0, dot(ys.normal, d)), cx = std::max(0.0, -dot(xs.normal, d));
                 pairWeight[j] = r2 > 0 ? cx * cy / (r2 * (kPi * r2 + cellArea)) : 0.0;
             }
-            Segment& seg = segments[j];
+            if (rays && !(exact || kernel[j] > 0)) continue;
+            if (rays) castIndex[cast] = j;
+            Segment& seg = segments[rays ? cast++ : j];
             seg.origin = y;
             seg.direction = x - y;
             const double len = length(seg.direction);
@@ -501,23 +507,10 @@ void Impl::evaluateLink(Link& link) const {
             seg.mask = segmentMask;
             seg.tFar = float(std::max(t0, t1));
         }
-        // Pairs with nothing to carry (facing away: intensity links only) cast no ray.
-        uint8_t blocked[64];
-        int castIndex[64], cast = 0;
-        for (int j = 0; j < batch; ++j) {
-            blocked[j] = 0;
-            if (exact || kernel[j] > 0) castIndex[cast++] = j;
-        }
-        if (options.visibility == VisibilityMode::Rays) {
-            if (cast == batch) {
-                visibility->occluded(segments, size_t(batch), blocked);
-            } else if (cast > 0) {
-                Segment castSegments[64];
-                uint8_t castBlocked[64];
-                for (int c = 0; c < cast; ++c) castSegments[c] = segments[castIndex[c]];
-                visibility->occluded(castSegments, size_t(cast), castBlocked);
-                for (int c = 0; c < cast; ++c) blocked[castIndex[c]] = castBlocked[c];
-            }
+        if (rays) {
+            uint8_t blocked[64] = {}, castBlocked[64];
+            if (cast > 0) visibility->occluded(segments, size_t(cast), castBlocked);
+            for (int c = 0; c < cast; ++c) blocked[castIndex[c]] = castBlocked[c];
             for (int j = 0; j < batch; ++j) {
                 const double v = blocked[j] ? 0.0 : 1.0;
                 blockedCount += blocked[j];

@@ -215,7 +215,12 @@ TEST(Solver, DeterministicAcrossThreadCounts) {
 
 TEST(Solver, ErrorEstimateGrowsWithEpsilon) {
     // A coarser threshold leaves coarser links, whose kernels vary more over their sample
-    // pairs: the solver's own error estimate must say so.
+    // pairs: the solver's own error estimate must say so. With 16 rays a link: at the
+    // default 4, this scene's estimate reaches below ε = 1e-3 the floor set by the sampling
+    // noise of partly visible links (0.5/√n each, which refinement does not shrink), where
+    // it varies with the random streams (0.0036-0.0084 at 1e-4 over seeds 1-3, against
+    // 0.0066-0.0092 at 1e-3); at 16 rays (floor halved) it is 0.0015/0.0030/0.0064/0.0080
+    // for the four ε, within 5% over the same seeds.
     std::vector<double> estimates;
     for (double eps : {1e-4, 1e-3, 1e-2, 1e-1}) {
         Scene scene;
@@ -226,6 +231,7 @@ TEST(Solver, ErrorEstimateGrowsWithEpsilon) {
         addQuad(scene, "lamp", lamp, {1.2, 1.9, 1.2}, {1.8, 1.9, 1.2}, {1.8, 1.9, 1.8}, {1.2, 1.9, 1.8});
         SolverOptions opt;
         opt.epsilon = eps;
+        opt.rays = 16;
         Solver solver(scene, opt);
         solver.solve();
         estimates.push_back(solver.stats().errorEstimate);
