@@ -181,6 +181,33 @@ TEST(Reference, ParallelSquares) {
     EXPECT_LT(r.maxRelativeStdError, 3e-3);
 }
 
+// An object with an explicit element hierarchy (a subdivision surface) is traced on its
+// finest level, its limit mesh, not on its level 0 (the cage, off the surface), and each
+// input polygon averages the finest faces below it. Here level 0 is a unit square at
+// distance 2 from the emitter and its finest level the same square's quarters at distance
+// 1: B must be F at distance 1 (0.19982), not at 2 (0.0558).
+TEST(Reference, ExplicitLevelsAreTracedOnTheFinestLevel) {
+    Scene s = parallelSquares(2);
+    Object& receiver = s.objects[1];
+    const uint32_t base = uint32_t(receiver.positions.size());
+    for (int j = 0; j <= 2; ++j)
+        for (int i = 0; i <= 2; ++i) receiver.positions.push_back({0.5 * j, 0.5 * i, 1});  // (x, y) so the quads face −z
+    FaceLevel level;
+    for (uint32_t j = 0; j < 2; ++j)
+        for (uint32_t i = 0; i < 2; ++i) {
+            Face f;
+            const uint32_t k = base + j * 3 + i;
+            f.v = {k, k + 1, k + 4, k + 3};
+            f.count = 4;
+            level.faces.push_back(f);
+            level.parent.push_back(0);
+        }
+    receiver.levels.push_back(level);
+    const ReferenceResult r = runReference(s, withSamples(40000));
+    expectWithinThreeSe(r, 1, parallelRectanglesF(1, 1, 1), 3e-3, "receiver on its finest level");
+    EXPECT_NEAR(r.area[1][0], 1.0, 1e-12);
+}
+
 // A two-sided receiver's B is the mean of its sides: the lit front (F) and the dark back (0).
 TEST(Reference, TwoSidedReceiverAveragesItsSides) {
     const ReferenceResult r = runReference(parallelSquares(1, true), withSamples(40000));

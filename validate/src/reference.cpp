@@ -193,13 +193,27 @@ private:
     RTCScene m_scene = nullptr;
 };
 
+/// The faces that are the object's surface: the finest level of an explicit hierarchy (a
+/// subdivision surface's limit mesh; its level 0 is the cage, off the surface), else the
+/// object's faces.
+const std::vector<Face>& surfaceFaces(const Object& object) {
+    return object.levels.empty() ? object.faces : object.levels.back().faces;
+}
+
+/// The input polygon (a level-0 face's) that face `f` of surfaceFaces(object) refines.
+uint32_t inputPolygon(const Object& object, size_t f) {
+    if (object.levels.empty()) return object.faces[f].polygon;
+    for (size_t level = object.levels.size(); level-- > 0;) f = object.levels[level].parent[f];
+    return object.faces[f].polygon;
+}
+
 Geometry buildGeometry(const Scene& scene) {
     Geometry g;
     Vec3 lo{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(),
             std::numeric_limits<double>::infinity()};
     Vec3 hi = -lo;
     for (const Object& object : scene.objects)
-        for (const Face& face : object.faces)
+        for (const Face& face : surfaceFaces(object))
             for (int k = 0; k < face.count; ++k) {
                 lo = vmin(lo, object.positions[face.v[k]]);
                 hi = vmax(hi, object.positions[face.v[k]]);
@@ -222,8 +236,11 @@ Geometry buildGeometry(const Scene& scene) {
         const Object& object = scene.objects[o];
         DC_CHECK_LT(object.material, scene.materials.size());
         const Material& material = scene.materials[object.material];
-        for (const Face& face : object.faces) {
-            DC_CHECK_LT(face.polygon, object.polygonCount);
+        const std::vector<Face>& faces = surfaceFaces(object);
+        for (size_t f = 0; f < faces.size(); ++f) {
+            const Face& face = faces[f];
+            const uint32_t polygon = inputPolygon(object, f);
+            DC_CHECK_LT(polygon, object.polygonCount);
             const int triangles = face.count == 4 ? 2 : 1;
             for (int k = 0; k < triangles; ++k) {
                 const Vec3 a = object.positions[face.v[0]] - g.centre;
@@ -246,7 +263,7 @@ Geometry buildGeometry(const Scene& scene) {
                     g.emitters.push_back({index, 0});
                     emitterWeight.push_back(power);
                 }
-                const size_t flat = polygonBase + face.polygon;
+                const size_t flat = polygonBase + polygon;
                 g.polygonTriangles[flat].push_back(index);
                 g.polygonArea[flat] += t.area;
                 g.polygonCdf[flat].push_back(g.polygonArea[flat]);
