@@ -228,6 +228,7 @@ void Impl::pushPull(bool unit) {
             }
         });
     }
+    if (!unit) closureAdded.assign(leaves.size(), 0.0);
     tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size(), 64), [&](const tbb::blocked_range<size_t>& range) {
         double y[shCount(kMaxShOrder)];
         std::vector<double> gs, gl;  // a glossy leaf's total incident D (surface, lights)
@@ -301,6 +302,7 @@ void Impl::pushPull(bool unit) {
                 leaf.irradiance = Rgb(exact.r, surface.r, 0);
             } else {
                 leaf.irradiance = exact * double(leaf.closureExact) + surface * double(leaf.closure) + light;
+                closureAdded[k] = leaf.area * (exact * (double(leaf.closureExact) - 1) + surface * (double(leaf.closure) - 1)).sum();
                 if (glossyLeaf) {
                     glossyOutgoing(uint32_t(leaf.glossy), gs.data(), gl.data(), leaf.closure);
                     // A glossy element's radiosity is its exitance: ∫ I dω / A = √(4π) I_00 / A.

@@ -438,7 +438,10 @@ void buildGuide(const std::vector<double>& prefix, std::vector<uint32_t>& guide)
 
 }  // namespace
 
-void Impl::buildRootGuide() { buildGuide(rootAreaPrefix, rootGuide); }
+void Impl::buildRootGuide() {
+    buildGuide(rootAreaPrefix, rootGuide);
+    buildAxisTables(rootAxisArea, false);
+}
 
 void Impl::updateRootPower() {
     rootPowerPrefix.assign(rootOrder.size() + 1, 0.0);
@@ -447,6 +450,22 @@ void Impl::updateRootPower() {
         rootPowerPrefix[i + 1] = rootPowerPrefix[i] + e.area * std::max(0.0, e.radiosity.sum());
     }
     buildGuide(rootPowerPrefix, rootPowerGuide);
+    if (!clusters.empty()) buildAxisTables(rootAxisPower, true);
+}
+
+void Impl::buildAxisTables(AxisTables& tables, bool byPower) {
+    for (int t = 0; t < 6; ++t) {
+        const int axis = t / 2;
+        const double sign = t % 2 ? -1.0 : 1.0;
+        std::vector<double>& prefix = tables.prefix[size_t(t)];
+        prefix.assign(rootOrder.size() + 1, 0.0);
+        for (size_t i = 0; i < rootOrder.size(); ++i) {
+            const Element& e = elements[rootOrder[i]];
+            const double w = e.area * (byPower ? std::max(0.0, e.radiosity.sum()) : 1.0);
+            prefix[i + 1] = prefix[i] + w * std::max(0.0, sign * e.normal[axis]);
+        }
+        buildGuide(prefix, tables.guide[size_t(t)]);
+    }
 }
 
 bool Impl::radiates(NodeRef r) const {
@@ -467,15 +486,19 @@ uint32_t Impl::sampledRootIn(const std::vector<double>& prefix, const std::vecto
     // cluster's range. The guide gives a start at or before it; the walk back guards rounding.
     const size_t count = rootOrder.size();
     const double total = prefix[count];
-    size_t k = 0;
+    // The answer lies between the guide's entries for the target's bucket and the next
+    // one, searched by bisection: a walk could cross long runs of zero-weight roots (the
+    // faces a signed-axis table gives no weight).
+    size_t lo = c.rootBegin, hi = c.rootEnd - 1;
     if (total > 0) {
-        const double b = std::floor(target / total * double(count));
-        k = guide[size_t(std::clamp(b, 0.0, double(count)))];
+        const size_t b = size_t(std::clamp(std::floor(target / total * double(count)), 0.0, double(count)));
+        const size_t g0 = guide[b], g1 = guide[std::min(b + 1, count)];
+        if (g0 > lo && g0 <= hi && prefix[g0] <= target) lo = g0;
+        if (g1 >= lo && g1 < hi && prefix[g1 + 1] > target) hi = g1;
     }
-    while (k > 0 && prefix[k] > target) --k;
-    while (k + 1 < count && prefix[k + 1] <= target) ++k;
-    k = std::min<size_t>(std::max<size_t>(k, c.rootBegin), c.rootEnd - 1);
-    return rootOrder[k];
+    const auto first = prefix.begin() + std::ptrdiff_t(lo) + 1, last = prefix.begin() + std::ptrdiff_t(hi) + 1;
+    const size_t k = size_t(std::upper_bound(first, last, target) - prefix.begin()) - 1;
+    return rootOrder[std::min(std::max(k, lo), hi)];
 }
 
 SurfaceSample Impl::sampleElement(uint32_t index, double u1, double u2, double u3) const {

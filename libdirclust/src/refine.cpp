@@ -98,7 +98,13 @@ bool Impl::needsRefinement(const Link& l, double threshold) const {
 
 bool Impl::tooClose(const Link& l, double threshold) const {
     const NodeRef s = l.source, r = l.receiver;
-    if (refKind(s) != NodeKind::Cluster && refKind(r) != NodeKind::Cluster) return false;
+    // Between surface elements the exact point-to-polygon kernel is good at any distance,
+    // except from a coarse subdivision element: its form factor is estimated from one
+    // finest face at a time weighted by A/a, whose tail is heavy where the receiver comes
+    // close (a floor under a blob: 1 stream in 6 gave the whole floor's link 175 times its
+    // oracle's transfer, and the floor 6% too much light).
+    const bool curvedSource = refKind(s) == NodeKind::Element && hasFine(refIndex(s));
+    if (refKind(s) != NodeKind::Cluster && refKind(r) != NodeKind::Cluster && !curvedSource) return false;
     if (!canSubdivide(s) && !canSubdivide(r)) return false;
     // Too close for a point-to-point estimate: refine if the bound on the transfer
     // (maximum intensity, minimum distance, whole projected area) is significant. The

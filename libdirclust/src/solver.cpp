@@ -372,6 +372,10 @@ void Solver::solve(const ProgressCallback& progress) {
     s.emitted = d.emittedTotal.sum() * powerScale;
     s.absorbed = absorbed.sum() * powerScale;
     s.escaped = (outgoing - received).sum() * powerScale;
+    s.received = received.sum() * powerScale;
+    double closureAdded = 0;
+    for (const double a : d.closureAdded) closureAdded += a;
+    s.closurePower = closureAdded * powerScale;
     s.balanceRel = s.emitted > 0 ? std::abs(s.emitted - s.absorbed - s.escaped) / s.emitted : 0;
     // Error estimate (the solver's own, without a reference). Each link's transfer is a
     // stratified estimate over its sample pairs: its relative error is taken as the spread

@@ -246,6 +246,21 @@ struct Impl {
     void updateRootPower();
     std::vector<double> rootPowerPrefix;
     std::vector<uint32_t> rootPowerGuide;
+    /// Prefix sums over rootOrder of w·max(0, ±n_axis) for the six signed axes (table
+    /// 2·axis + (1 if negative)), w the root's area or power, with guide tables: the
+    /// proposal from which a large cluster's roots are drawn by projected area toward a
+    /// direction (transfer.cpp, RootSampler).
+    struct AxisTables {
+        std::array<std::vector<double>, 6> prefix;
+        std::array<std::vector<uint32_t>, 6> guide;
+        size_t bytes() const {
+            size_t b = 0;
+            for (int t = 0; t < 6; ++t) b += prefix[size_t(t)].capacity() * sizeof(double) + guide[size_t(t)].capacity() * sizeof(uint32_t);
+            return b;
+        }
+    };
+    AxisTables rootAxisArea, rootAxisPower;
+    void buildAxisTables(AxisTables& tables, bool byPower);
     /// A point on element e (on its finest descendants, area-weighted by u3, for a coarse
     /// element of an explicit hierarchy; u3 is unused otherwise).
     SurfaceSample sampleElement(uint32_t e, double u1, double u2, double u3) const;
@@ -298,6 +313,9 @@ struct Impl {
     std::vector<Vec3> slotNormal;
     std::vector<uint32_t> slotCluster, slotParent, rootSlot, levelSlotBegin;
     std::vector<std::array<Rgb, 2>> slotPush;  ///< per slot, this sweep: surface and light irradiance
+    /// Per leaf, the last sweep: the irradiance × area that closure normalisation added to
+    /// what its links gathered (SolverStats::closurePower).
+    std::vector<double> closureAdded;
     void pullElements();
     void pullClusters(bool unit);
     void pullCluster(uint32_t cluster);  ///< one cluster's I(ω) and bound from its children

@@ -6,6 +6,7 @@
 
 #include "dirclust/form_factor.h"
 #include "dirclust/light.h"
+#include "root_sampler.h"
 #include "solver_impl.h"
 
 namespace dirclust::detail {
@@ -22,71 +23,17 @@ double segmentExit(const Vec3& o, const Vec3& d, const Vec3& lo, const Vec3& hi)
     return std::max(0.0, t);
 }
 
+/// The state of a link's random stream: the seed, then each end, through SplitMix64's
+/// output function in turn. (seed ^ (s << 32 | r) gave seed 2 on a link the stream seed 1
+/// gives the link to the receiver r ^ 3, often a sibling element of nearly the same
+/// geometry, so runs with different seeds were far from independent: on `subdivision`'s
+/// blob scene their floors spread by 0.2% where independent streams spread by 0.5%.)
 uint64_t hashLink(uint64_t seed, NodeRef s, NodeRef r) {
-    Rng rng(seed ^ (uint64_t(s) << 32 | r));
-    rng.next();
-    return rng.next();
+    Rng a(seed);
+    Rng b(a.next() ^ s);
+    Rng c(b.next() ^ r);
+    return c.next();
 }
-
-/// Draws the roots of a cluster in proportion to their projected area toward `facing`
-/// (A·max(0, n·facing)), times their radiosity if `byPower`: from a table over the roots
-/// in a small cluster, by rejection from area (power) sampling in a large one. Not a
-/// cluster: nothing to draw.
-class RootSampler {
-public:
-    RootSampler(const Impl& impl, NodeRef node, const Vec3& facing, bool byPower)
-        : impl_(impl), facing_(facing), byPower_(byPower) {
-        if (refKind(node) != NodeKind::Cluster) return;
-        cluster_ = refIndex(node);
-        const Cluster& c = impl.clusters[cluster_];
-        if (c.rootEnd - c.rootBegin > kTabulated) return;
-        double acc = 0;
-        for (uint32_t k = c.rootBegin; k < c.rootEnd; ++k) {
-            const Element& e = impl.elements[impl.rootOrder[k]];
-            acc += e.area * std::max(0.0, dot(e.normal, facing)) * (byPower ? e.radiosity.sum() : 1.0);
-            cdf_[k - c.rootBegin] = acc;
-        }
-        if (acc > 0) tabulated_ = c.rootEnd - c.rootBegin;
-    }
-    /// A root; `u` is used for the table (stratified by the caller) or the first draw.
-    uint32_t root(double u, Rng& rng) const {
-        const Cluster& c = impl_.clusters[cluster_];
-        if (tabulated_ > 0) {
-            const double target = u * cdf_[tabulated_ - 1];
-            uint32_t k = 0;
-            while (k + 1 < tabulated_ && cdf_[k] <= target) ++k;
-            return impl_.rootOrder[c.rootBegin + k];
-        }
-        const NodeRef node = makeRef(NodeKind::Cluster, cluster_);
-        auto draw = [&](double v) { return byPower_ ? impl_.sampledRootByPower(node, v) : impl_.sampledRoot(node, v); };
-        uint32_t root = draw(u);
-        for (int attempt = 0; attempt < 16; ++attempt) {
-            if (rng.uniform() < std::max(0.0, dot(impl_.elements[root].normal, facing_))) break;
-            root = draw(rng.uniform());
-        }
-        return root;
-    }
-    /// A point on `root`. A coarse subdivision root: on its finest faces, in proportion to
-    /// their projected area too (by rejection), as the flat finest mesh's roots would be.
-    SurfaceSample point(uint32_t root, double u1, double u2, Rng& rng) const {
-        if (!impl_.hasFine(root)) return impl_.sampleElement(root, u1, u2, 0);
-        SurfaceSample x = impl_.sampleElement(root, u1, u2, rng.uniform());
-        for (int attempt = 0; attempt < 16; ++attempt) {
-            if (rng.uniform() < std::max(0.0, dot(x.normal, facing_))) break;
-            x = impl_.sampleElement(root, u1, u2, rng.uniform());
-        }
-        return x;
-    }
-
-private:
-    static constexpr uint32_t kTabulated = 32;
-    const Impl& impl_;
-    Vec3 facing_;
-    bool byPower_;
-    uint32_t cluster_ = kNone;
-    double cdf_[kTabulated];
-    uint32_t tabulated_ = 0;
-};
 
 }  // namespace
 

@@ -218,9 +218,10 @@ TEST(Solver, ErrorEstimateGrowsWithEpsilon) {
     // pairs: the solver's own error estimate must say so. With 16 rays a link: at the
     // default 4, this scene's estimate reaches below ε = 1e-3 the floor set by the sampling
     // noise of partly visible links (0.5/√n each, which refinement does not shrink), where
-    // it varies with the random streams (0.0036-0.0084 at 1e-4 over seeds 1-3, against
-    // 0.0066-0.0092 at 1e-3); at 16 rays (floor halved) it is 0.0015/0.0030/0.0064/0.0080
-    // for the four ε, within 5% over the same seeds.
+    // it varies with the random streams (0.0036-0.0074 at 1e-4 over seeds 1-3, against
+    // 0.0069-0.0099 at 1e-3, and at 1e-2 0.0130-0.0151 against 0.0154-0.0164 at 1e-1); at
+    // 16 rays (floor halved) it is 0.0015/0.0029-0.0030/0.0059-0.0064/0.0075-0.0094 for the
+    // four ε over the same seeds.
     std::vector<double> estimates;
     for (double eps : {1e-4, 1e-3, 1e-2, 1e-1}) {
         Scene scene;

@@ -95,21 +95,26 @@ TEST(SubdivisionSolve, HierarchyMatchesTheFlatLimitMeshWithFewerElements) {
     // the surface, every closure probe hitting the object itself) put this blob 18% too
     // bright (0.6726; docs/subdivision.md).
     //
+    // Links from a coarse curved element estimate its form factor from one finest face at a
+    // time, weighted by A/a: where the receiver comes close (the floor under the blob) that
+    // has a heavy tail, so such links are refined like close cluster links (refine.cpp,
+    // tooClose). Before, 1 random stream in 6 gave the floor 6% too much light.
+    //
     // Tolerance 1%, from what separates two correct solutions here:
     // - Monte Carlo noise: each link's transfer is a stratified 4-ray estimate, relative
     //   error about spread·4^(-3/4) (+ 0.5/√4 where partly visible); an object's average sums
     //   hundreds of links, and links onto coarse curved receivers carry a control variate
     //   (the unoccluded form factor integrated over the receiver without rays). Over seeds
-    //   1-3 the blob spreads by 0.1% and the floor by 0.5% (hierarchy and flat alike).
-    // - Discretisation at ε: from ε = 3e-4 to 1e-4 the blob moves by 0.4% (hierarchy) and
-    //   0.02% (flat), the floor by 0.25% and 0.1%. The default ε = 1e-3 is too coarse for the
-    //   flat mesh to be a 1% reference: its floor is 5% below its ε → 0 value there (its
-    //   blob is 1536 roots in clusters, whose links to the floor refine late), while the
-    //   hierarchy's floor is within 0.7% (and the blobs agree within 0.2%). At ε = 3e-4 both
-    //   are within 0.5% of their ε → 0 values, so 1% bounds noise plus discretisation.
-    // Measured (default seed): blob 0.5710 / 0.5708, floor 0.3241 / 0.3239, elements 452 /
-    // 2162; the Monte Carlo reference (4000 paths per polygon) is blob 0.5772 ± 0.0001,
-    // floor 0.328 ± 0.004.
+    //   1-3 at ε = 3e-4 the blob spreads by 0.3% (hierarchy) and 0.8% (flat), the floor by
+    //   0.5% and 0.6%.
+    // - Discretisation at ε: from ε = 3e-4 to 1e-4 the means over those seeds move by 0.2%
+    //   (blob) and 0.3% (floor) for the hierarchy, 0.1% and 0.4% flat. The default ε = 1e-3 is
+    //   too coarse for the flat mesh to be a 1% reference (its blob is 1536 roots in
+    //   clusters, whose links to the floor refine late).
+    // Measured over seeds 1-3 (hierarchy / flat): blob 0.5737-0.5756 / 0.5751-0.5795, floor
+    // 0.3251-0.3268 / 0.3260-0.3279, elements 1048-1132 / 2174-2186; the Monte Carlo
+    // reference (`dirclust reference --samples 1048576`, tracing the limit mesh) is blob
+    // 0.5773 ± 0.0002, floor 0.3273 ± 0.0002.
     const fs::path dir = fs::temp_directory_path() / "dirclust-subdiv-solve-flat";
     fs::create_directories(dir);
     {

@@ -144,12 +144,17 @@ class CaseRun {
             m_case.balanceRel = std::max(m_case.balanceRel, st.balanceRel);
         else
             m_case.balanceRel = kNaN;
-        // Escaped power is emitted minus absorbed; a converged solve can make it negative only
-        // by its iteration error, bounded by the solver's tolerance on the relative change.
-        if (st.escaped < -opt.tolerance * std::abs(st.emitted)) {
+        // Escaped power is emitted minus absorbed; a converged solve can make it negative by
+        // its iteration error, bounded by the solver's tolerance on the relative change, and
+        // by what closure normalisation added in a closed scene (SolverStats::closurePower):
+        // it scales each receiver's form-factor sum to 1, not each source's reciprocal sum,
+        // so the balance can land either side (in the room of the scale case at ε = 1e-2,
+        // −4.6% to +3.7% of the emitted power over seeds 1-6, where closure added 2-10%).
+        if (st.escaped < -(opt.tolerance * std::abs(st.emitted) + std::max(0.0, st.closurePower))) {
             m_case.nonNegative = false;
             m_case.notes.push_back("escaped power " + formatNumber(st.escaped) +
                                    " is negative (emitted " + formatNumber(st.emitted) +
+                                   ", closure normalisation added " + formatNumber(st.closurePower) +
                                    "): the solve gained energy");
         }
         for (const SolutionElement& e : solution.elements)

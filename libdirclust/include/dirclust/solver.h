@@ -97,6 +97,13 @@ struct SolverStats {
     double residual = 0;        ///< relative change of the last unextrapolated sweep
     double errorEstimate = 0;   ///< see Solver::solve
     double emitted = 0, absorbed = 0, escaped = 0, balanceRel = 0;
+    double received = 0;        ///< Σ irradiance × area over the leaves (W per channel, summed)
+    /// The power (W, channels summed) that closure normalisation (SolverOptions::
+    /// closureNormalisation) added to what the links gathered: each closed receiver's
+    /// form-factor sum is scaled to 1, making up for light its unresolved links miss. It
+    /// normalises receivers, not the sources' reciprocal sums, so a closed scene's energy
+    /// balance can be off by up to this much either way.
+    double closurePower = 0;
     double timeBuild = 0, timeRefine = 0, timeSolve = 0;
     uint64_t bytesSolver = 0;   ///< memory held by the solver's arrays
     uint64_t bytesSh = 0;       ///< of which SH coefficients
