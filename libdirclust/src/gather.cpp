@@ -17,7 +17,8 @@ void Impl::sortLinks() {
     // through 8-byte keys sorted in parallel and one parallel gather of the links: the
     // stable sort of the 40-byte links was serial, 2% of a `cubes` solve.
     {
-        std::vector<uint64_t> keys(links.size());
+        std::vector<uint64_t>& keys = sortKeys;
+        keys.resize(links.size());
         tbb::parallel_for(tbb::blocked_range<size_t>(0, links.size(), 4096), [&](const tbb::blocked_range<size_t>& range) {
             for (size_t i = range.begin(); i != range.end(); ++i) keys[i] = uint64_t(links[i].receiver) << 32 | uint64_t(i);
         });

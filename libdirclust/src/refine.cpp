@@ -167,8 +167,8 @@ bool Impl::refinePass(double epsilon, double deadline) {
     // What becomes of each link of a wave, and where it goes (its slot in `kept`, or its
     // first child's in `next`).
     enum Action : uint8_t { Keep, SplitSource, SplitReceiver, SplitSelf };
-    std::vector<uint8_t> action;
-    std::vector<size_t> slot;
+    std::vector<uint8_t>& action = waveAction;
+    std::vector<size_t>& slot = waveSlot;
     // The links that replace wave[i] (decided, with its end's children in place): calls
     // emit(source, receiver, parent) for each, in order. Both the count and the fill use it.
     auto forEachChild = [&](size_t i, auto&& emit) {
@@ -298,6 +298,9 @@ bool Impl::refinePass(double epsilon, double deadline) {
 
 void Impl::releaseRefinementBuffers() {
     for (LargeVector<Link>& spare : spareLinks) LargeVector<Link>().swap(spare);
+    std::vector<uint8_t>().swap(waveAction);
+    std::vector<size_t>().swap(waveSlot);
+    std::vector<uint64_t>().swap(sortKeys);
 }
 
 }  // namespace dirclust::detail

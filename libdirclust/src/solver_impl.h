@@ -193,6 +193,9 @@ struct Impl {
     LargeVector<Link> links;
     /// Buffers the refinement passes (and the sort) reuse, released after the last pass.
     std::array<LargeVector<Link>, 2> spareLinks;
+    std::vector<uint8_t> waveAction;
+    std::vector<size_t> waveSlot;
+    std::vector<uint64_t> sortKeys;
     std::vector<uint32_t> linkBegin;  ///< CSR over receivers after sortLinks()
     std::vector<NodeRef> receivers;   ///< receiver of each CSR row
     LargeVector<std::array<double, 3>> impulse;  ///< E⊥ per link (immediate push)
