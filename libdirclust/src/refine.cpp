@@ -143,7 +143,8 @@ size_t Impl::bytesAfterSplit(size_t linkCount) const {
                                 (clusterProjectedArea.capacity() + clusterIntensity.capacity() + clusterStored.capacity() +
                                  clusterStoredLight.capacity() + clusterImax.capacity() + rootAreaPrefix.capacity() +
                                  rootPowerPrefix.capacity()) *
-                                    sizeof(double);
+                                    sizeof(double) +
+                                rootAxisArea.bytes() + rootAxisPower.bytes() + slotBytes();
     const size_t embreeBytes = visibility ? size_t(visibility->bytes()) : 0;
     return clusterBytes + glossyBytes + embreeBytes + fineSurfaceBytes + grown(elements.size(), elements.capacity(), 4, sizeof(Element)) +
            elements.size() * (sizeof(uint32_t) + options.outputBytesPerLeaf) +

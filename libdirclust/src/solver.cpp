@@ -415,8 +415,9 @@ void Solver::solve(const ProgressCallback& progress) {
                     d.pushDirection.capacity() * sizeof(std::array<float, 4>) +
                     (d.linkBegin.capacity() + d.receivers.capacity() + d.clusterLinkBegin.capacity() +
                      d.leaves.capacity() + d.roots.capacity() + d.rootOrder.capacity()) * sizeof(uint32_t) +
-                    d.rootAreaPrefix.capacity() * sizeof(double) + d.clusterImax.capacity() * sizeof(double) +
-                    d.fineSurfaceBytes + s.bytesSh;
+                    (d.rootAreaPrefix.capacity() + d.rootPowerPrefix.capacity() + d.clusterImax.capacity() +
+                     d.closureAdded.capacity()) * sizeof(double) +
+                    d.rootAxisArea.bytes() + d.rootAxisPower.bytes() + d.slotBytes() + d.fineSurfaceBytes + s.bytesSh;
     report("solve", 1);
 }
 

@@ -316,6 +316,10 @@ struct Impl {
     std::vector<Vec3> slotNormal;
     std::vector<uint32_t> slotCluster, slotParent, rootSlot, levelSlotBegin;
     std::vector<std::array<Rgb, 2>> slotPush;  ///< per slot, this sweep: surface and light irradiance
+    size_t slotBytes() const {
+        return slotNormal.capacity() * sizeof(Vec3) + slotPush.capacity() * sizeof(std::array<Rgb, 2>) +
+               (slotCluster.capacity() + slotParent.capacity() + rootSlot.capacity() + levelSlotBegin.capacity()) * sizeof(uint32_t);
+    }
     /// Per leaf, the last sweep: the irradiance × area that closure normalisation added to
     /// what its links gathered (SolverStats::closurePower).
     std::vector<double> closureAdded;
