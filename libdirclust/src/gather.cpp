@@ -12,18 +12,17 @@
 
 namespace dirclust::detail {
 
-void Impl::sortLinks() {
+void Impl::sortLinks(bool releaseBuffers) {
     // By receiver, and in refinement order within a receiver (what a stable sort gives),
     // through 8-byte keys sorted in parallel and one parallel gather of the links: the
     // stable sort of the 40-byte links was serial, 2% of a `cubes` solve.
     {
-        std::vector<uint64_t>& keys = sortKeys;
-        keys.resize(links.size());
+        LargeVector<uint64_t> keys(links.size());
         tbb::parallel_for(tbb::blocked_range<size_t>(0, links.size(), 4096), [&](const tbb::blocked_range<size_t>& range) {
             for (size_t i = range.begin(); i != range.end(); ++i) keys[i] = uint64_t(links[i].receiver) << 32 | uint64_t(i);
         });
         tbb::parallel_sort(keys.begin(), keys.end());
-        LargeVector<Link>& sorted = spareLinks[0];
+        LargeVector<Link>& sorted = spareLinks;
         sorted.resize(links.size());
         tbb::parallel_for(tbb::blocked_range<size_t>(0, links.size(), 4096), [&](const tbb::blocked_range<size_t>& range) {
             for (size_t i = range.begin(); i != range.end(); ++i) sorted[i] = links[uint32_t(keys[i])];
@@ -31,6 +30,13 @@ void Impl::sortLinks() {
         links.swap(sorted);
         sorted.clear();
     }
+    // The spare (now the unsorted buffer) is kept for the next pass only while it is small:
+    // there it saves page faults that are a tenth of a `cubes` solve; a large one would be
+    // held through the sweeps (34.6 M links without clustering: 1.4 GB) to save faults
+    // worth a few percent of a pass over that many links.
+    constexpr size_t kKeepSpareBytes = size_t(64) << 20;
+    if (releaseBuffers) releaseRefinementBuffers();
+    else if (spareLinks.capacity() * sizeof(Link) > kKeepSpareBytes) LargeVector<Link>().swap(spareLinks);
     linkBegin.clear();
     receivers.clear();
     for (uint32_t i = 0; i < links.size(); ++i)

@@ -23,6 +23,7 @@ void Impl::initialLinks() {
     };
     if (options.clustering == Clustering::None) {
         // Hierarchical radiosity without clustering: every pair of input faces is linked.
+        links.reserve(roots.size() * (roots.size() + lights.size()));
         for (uint32_t a : roots)
             for (uint32_t b : roots)
                 if (a != b) add(makeRef(NodeKind::Element, a), makeRef(NodeKind::Element, b));
@@ -130,9 +131,9 @@ bool Impl::tooClose(const Link& l, double threshold) const {
 size_t Impl::bytesAfterSplit(size_t linkCount) const {
     // What the solver holds once this split is made and the links are sorted, with the
     // transients: a vector that must grow holds its old and its new (doubled) buffer at
-    // once; the links exist three times during refinement (the wave, kept and next, whose
-    // buffers are kept from pass to pass until the last); each link then gets an impulse
-    // and CSR entries; each element a leaf entry.
+    // once; the links exist up to three times during refinement (the wave, kept and next;
+    // one spare buffer stays from pass to pass until the last); each link then gets an
+    // impulse and CSR entries; each element a leaf entry.
     auto grown = [](size_t size, size_t capacity, size_t added, size_t bytes) {
         if (size + added <= capacity) return capacity * bytes;
         const size_t next = std::max(size + added, 2 * capacity);
@@ -155,13 +156,18 @@ size_t Impl::bytesAfterSplit(size_t linkCount) const {
 bool Impl::refinePass(double epsilon, double deadline) {
     const double threshold = epsilon * std::max(emittedPower, 1e-300);
     updateRootPower();
-    // The link vectors of a pass reuse the buffers of the previous one (spareLinks): on
-    // `cubes` growing fresh ones cost a tenth of the solve in page faults and copies.
+    // The kept links of a pass go into the buffer the previous one left (spareLinks): on
+    // `cubes` growing fresh ones cost a tenth of the solve in page faults and copies. One
+    // spare only: between passes the links then take twice their size, not three times
+    // (34.6 M links without clustering: 2.8 GB, not 4.1).
     LargeVector<Link> wave, kept, next;
     wave.swap(links);
-    kept.swap(spareLinks[0]);
-    next.swap(spareLinks[1]);
+    kept.swap(spareLinks);
     kept.clear();
+    // The per-link arrays of the sweeps are rebuilt after the pass (sortLinks): not held
+    // through it.
+    LargeVector<std::array<double, 3>>().swap(impulse);
+    LargeVector<std::array<float, 4>>().swap(pushDirection);
     kept.reserve(wave.size());
     bool refinedAny = false;
     bool stop = false;
@@ -169,7 +175,7 @@ bool Impl::refinePass(double epsilon, double deadline) {
     // first child's in `next`).
     enum Action : uint8_t { Keep, SplitSource, SplitReceiver, SplitSelf };
     std::vector<uint8_t>& action = waveAction;
-    std::vector<size_t>& slot = waveSlot;
+    std::vector<uint32_t>& slot = waveSlot;  // links are indexed in 32 bits (SolverOptions::maxLinks)
     // The links that replace wave[i] (decided, with its end's children in place): calls
     // emit(source, receiver, parent) for each, in order. Both the count and the fill use it.
     auto forEachChild = [&](size_t i, auto&& emit) {
@@ -228,10 +234,10 @@ bool Impl::refinePass(double epsilon, double deadline) {
         // elements (which create elements), and the slots of the new links; the links are
         // then written in parallel, so the result does not depend on threads.
         slot.resize(wave.size());
-        size_t keptCount = kept.size(), nextCount = 0;
+        uint64_t keptCount = kept.size(), nextCount = 0;
         for (size_t i = 0; i < wave.size(); ++i) {
             if (action[i] != SplitSelf && action[i] != Keep && !stop &&
-                (uint64_t(keptCount + nextCount) >= options.maxLinks ||
+                (keptCount + nextCount >= options.maxLinks ||
                  (options.maxMemoryBytes > 0 && bytesAfterSplit(keptCount + nextCount + (wave.size() - i)) > options.maxMemoryBytes))) {
                 // One more split could take the hierarchy past the limit: keep every
                 // remaining link as it is (a valid, coarser solution).
@@ -247,10 +253,10 @@ bool Impl::refinePass(double epsilon, double deadline) {
                 }
             }
             if (action[i] == Keep) {
-                slot[i] = keptCount++;
+                slot[i] = uint32_t(keptCount++);
                 continue;
             }
-            slot[i] = nextCount;
+            slot[i] = uint32_t(nextCount);
             forEachChild(i, [&](NodeRef, NodeRef, bool) { ++nextCount; });
             refinedAny = true;
         }
@@ -290,18 +296,17 @@ bool Impl::refinePass(double epsilon, double deadline) {
             if (kept[i].evaluated == Link::Evaluated::No && kept[i].source != kept[i].receiver) evaluateLink(kept[i]);
     });
     links.swap(kept);
-    wave.clear();
-    next.clear();
-    spareLinks[0].swap(wave);
-    spareLinks[1].swap(next);
+    // The larger of the two buffers left is the next sort's and pass's spare.
+    LargeVector<Link>& spare = wave.capacity() >= next.capacity() ? wave : next;
+    spare.clear();
+    spareLinks.swap(spare);
     return refinedAny;
 }
 
 void Impl::releaseRefinementBuffers() {
-    for (LargeVector<Link>& spare : spareLinks) LargeVector<Link>().swap(spare);
+    LargeVector<Link>().swap(spareLinks);
     std::vector<uint8_t>().swap(waveAction);
-    std::vector<size_t>().swap(waveSlot);
-    std::vector<uint64_t>().swap(sortKeys);
+    std::vector<uint32_t>().swap(waveSlot);
 }
 
 }  // namespace dirclust::detail

@@ -70,6 +70,9 @@ void SolverOptions::validate() const {
     if (maxIterations < 1) bad("max_iterations", std::to_string(maxIterations), "must be >= 1");
     if (!(tolerance > 0)) bad("tolerance", std::to_string(tolerance), "must be > 0");
     if (!(refinementSettle >= 0 && refinementSettle < 1)) bad("refinement_settle", std::to_string(refinementSettle), "must be in [0, 1)");
+    // Links are indexed in 32 bits (the sort's keys, the refinement's slots, the CSR rows),
+    // with room for the splits of a wave past the limit.
+    if (maxLinks < 1 || maxLinks > 4'000'000'000ull) bad("max_links", std::to_string(maxLinks), "is outside 1..4000000000");
 }
 
 double Impl::elapsed() const {
@@ -217,12 +220,11 @@ void Solver::solve(const ProgressCallback& progress) {
         const bool settled = eps <= opt.epsilon && pass > 0 &&
                              double(d.links.size()) < double(linksBefore) * (1 + opt.refinementSettle);
         if (d.stats.memoryLimited) d.stats.stopReason = "memory limit";
+        const bool finalPass = (eps <= opt.epsilon && (!refined || settled)) || d.stats.budgetExhausted || d.stats.memoryLimited;
         d.collectLeaves();
-        d.sortLinks();
+        d.sortLinks(finalPass);  // after the last pass, the refinement's buffers go before the sweeps' arrays come
         d.computeClosure();
         d.stats.refinementPasses = pass + 1;
-        const bool finalPass = (eps <= opt.epsilon && (!refined || settled)) || d.stats.budgetExhausted || d.stats.memoryLimited;
-        if (finalPass) d.releaseRefinementBuffers();
         refineTime += d.elapsed() - t0;
         // Sweeps: a few per intermediate pass (enough to inform the next refinement), to
         // convergence on the final one.

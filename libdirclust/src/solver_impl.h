@@ -191,11 +191,10 @@ struct Impl {
     void glossyOutgoing(uint32_t slot, const double* incidentSurface, const double* incidentLight, float closure);
 
     LargeVector<Link> links;
-    /// Buffers the refinement passes (and the sort) reuse, released after the last pass.
-    std::array<LargeVector<Link>, 2> spareLinks;
+    /// A link buffer the refinement passes and the sort reuse, released after the last pass.
+    LargeVector<Link> spareLinks;
     std::vector<uint8_t> waveAction;
-    std::vector<size_t> waveSlot;
-    std::vector<uint64_t> sortKeys;
+    std::vector<uint32_t> waveSlot;
     std::vector<uint32_t> linkBegin;  ///< CSR over receivers after sortLinks()
     std::vector<NodeRef> receivers;   ///< receiver of each CSR row
     LargeVector<std::array<double, 3>> impulse;  ///< E⊥ per link (immediate push)
@@ -302,7 +301,9 @@ struct Impl {
     size_t bytesAfterSplit(size_t linkCount) const;
 
     // gather.cpp
-    void sortLinks();
+    /// Links by receiver, the CSR rows and the per-link arrays; with `releaseBuffers` the
+    /// refinement's buffers are freed first (releaseRefinementBuffers).
+    void sortLinks(bool releaseBuffers = false);
     void gather(bool unit);
     void pushPull(bool unit);
     /// Irradiance pushed to a surface of normal `nrm` below `leafCluster` by the links of the
