@@ -192,7 +192,8 @@ void runSolve(const SolveArgs& a, const Globals& globals) {
                    {"max_memory_bytes", processLimit},
                    {"solver_memory_budget_bytes", opt.maxMemoryBytes},
                    {"memory_limited", st.memoryLimited}};
-    r["energy"] = {{"emitted", st.emitted}, {"absorbed", st.absorbed}, {"escaped", st.escaped}, {"balance_rel", st.balanceRel}};
+    r["energy"] = {{"emitted", st.emitted},   {"absorbed", st.absorbed},         {"escaped", st.escaped},
+                   {"received", st.received}, {"closure_power", st.closurePower}, {"balance_rel", st.balanceRel}};
     nlohmann::ordered_json objects = nlohmann::ordered_json::array();
     for (size_t o = 0; o < scene.objects.size(); ++o) {
         double area = 0;
