@@ -55,7 +55,8 @@ commit() {
   if git rev-parse --short HEAD >/dev/null 2>&1; then
     local c
     c=$(git rev-parse --short HEAD)
-    git diff --quiet HEAD 2>/dev/null || c="$c (with uncommitted changes)"
+    # Its own outputs (bench/results) do not count: a run rewrites them.
+    git diff --quiet HEAD -- . ':(exclude)bench/results' 2>/dev/null || c="$c (with uncommitted changes)"
     echo "$c"
   else
     echo "unknown"
