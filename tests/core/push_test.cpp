@@ -26,18 +26,7 @@ Scene roomWithBoxes(bool ball) {
     test::addBox(scene, "box_a", white, {0.5, 0, 0.5}, {1.3, 0.8, 1.3}, false, 2);
     test::addBox(scene, "box_b", white, {2.6, 0, 0.7}, {3.3, 1.4, 1.4}, false, 2);
     if (!ball) return scene;
-    const Vec3 centre{2.0, 1.0, 2.8};
-    const double radius = 0.6;
-    const int rings = 12, segments = 24;
-    auto at = [&](int i, int j) {
-        const double theta = kPi * i / rings, phi = 2 * kPi * j / segments;
-        return centre + Vec3{std::sin(theta) * std::cos(phi), std::cos(theta), std::sin(theta) * std::sin(phi)} * radius;
-    };
-    // Quads, outward by the right-hand rule; the polar caps are left open.
-    for (int i = 1; i < rings - 1; ++i)
-        for (int j = 0; j < segments; ++j)
-            test::addQuad(scene, "ball_" + std::to_string(i) + "_" + std::to_string(j), white, at(i, j), at(i, j + 1),
-                          at(i + 1, j + 1), at(i + 1, j));
+    test::addFacetedBall(scene, "ball", white, {2.0, 1.0, 2.8}, 0.6, 12, 24);
     return scene;
 }
 

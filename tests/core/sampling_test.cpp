@@ -24,16 +24,7 @@ Scene boxesAndBall() {
     const uint32_t white = test::addMaterial(scene, "white", Rgb(0.7));
     test::addBox(scene, "room", white, {0, 0, 0}, {4, 3, 4}, true, 2);
     test::addBox(scene, "box", white, {0.5, 0, 0.5}, {1.3, 0.8, 1.3}, false, 2);
-    const Vec3 centre{2.5, 1.2, 2.5};
-    const int rings = 8, segments = 12;
-    auto at = [&](int i, int j) {
-        const double theta = kPi * i / rings, phi = 2 * kPi * j / segments;
-        return centre + Vec3{std::sin(theta) * std::cos(phi), std::cos(theta), std::sin(theta) * std::sin(phi)} * 0.7;
-    };
-    for (int i = 1; i < rings - 1; ++i)
-        for (int j = 0; j < segments; ++j)
-            test::addQuad(scene, "ball_" + std::to_string(i) + "_" + std::to_string(j), white, at(i, j), at(i, j + 1),
-                          at(i + 1, j + 1), at(i + 1, j));
+    test::addFacetedBall(scene, "ball", white, {2.5, 1.2, 2.5}, 0.7, 8, 12);
     return scene;
 }
 

@@ -8,6 +8,7 @@
 namespace dirclust::test {
 
 using dirclust::addBox;
+using dirclust::addFacetedBall;
 using dirclust::addMaterial;
 using dirclust::addQuad;
 

@@ -3,6 +3,7 @@
 // of `dirclust validate`, whose scenes have closed-form answers.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <string>
 
@@ -60,6 +61,20 @@ inline void addBox(Scene& scene, const std::string& name, uint32_t material, Vec
         for (int k = 0; k < 4; ++k) p[k] = c[q[f][inward ? 3 - k : k]];
         addQuad(scene, name + "_" + std::to_string(f), material, p[0], p[1], p[2], p[3], n);
     }
+}
+
+/// A faceted ball: `rings` × `segments` quads between latitudes and longitudes, each one
+/// object NAME_i_j, outward, the polar caps left open (so its normals are all different).
+inline void addFacetedBall(Scene& scene, const std::string& name, uint32_t material, Vec3 centre, double radius,
+                           int rings, int segments) {
+    auto at = [&](int i, int j) {
+        const double theta = kPi * i / rings, phi = 2 * kPi * j / segments;
+        return centre + Vec3{std::sin(theta) * std::cos(phi), std::cos(theta), std::sin(theta) * std::sin(phi)} * radius;
+    };
+    for (int i = 1; i < rings - 1; ++i)
+        for (int j = 0; j < segments; ++j)
+            addQuad(scene, name + "_" + std::to_string(i) + "_" + std::to_string(j), material, at(i, j), at(i, j + 1),
+                    at(i + 1, j + 1), at(i + 1, j));
 }
 
 /// Index of the object called `name`; throws InternalError if there is none.
