@@ -483,7 +483,8 @@ uint32_t Impl::sampledRootIn(const std::vector<double>& prefix, const std::vecto
     const double a0 = prefix[c.rootBegin], a1 = prefix[c.rootEnd];
     const double target = a0 + u * (a1 - a0);
     // The first root k with prefix[k+1] > target (as upper_bound would find), clamped to the
-    // cluster's range. The guide gives a start at or before it; the walk back guards rounding.
+    // cluster's range. The guide's entries narrow the range when they are consistent with
+    // the target (rounding can make them not: then the whole cluster is searched).
     const size_t count = rootOrder.size();
     const double total = prefix[count];
     // The answer lies between the guide's entries for the target's bucket and the next

@@ -158,8 +158,8 @@ bool Impl::refinePass(double epsilon, double deadline) {
     updateRootPower();
     // The kept links of a pass go into the buffer the previous one left (spareLinks): on
     // `cubes` growing fresh ones cost a tenth of the solve in page faults and copies. One
-    // spare only: between passes the links then take twice their size, not three times
-    // (34.6 M links without clustering: 2.8 GB, not 4.1).
+    // spare only, and only while it is small (sortLinks): a large one would be held through
+    // the sweeps for little.
     LargeVector<Link> wave, kept, next;
     wave.swap(links);
     kept.swap(spareLinks);

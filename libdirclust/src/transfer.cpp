@@ -26,8 +26,9 @@ double segmentExit(const Vec3& o, const Vec3& d, const Vec3& lo, const Vec3& hi)
 /// The state of a link's random stream: the seed, then each end, through SplitMix64's
 /// output function in turn. (seed ^ (s << 32 | r) gave seed 2 on a link the stream seed 1
 /// gives the link to the receiver r ^ 3, often a sibling element of nearly the same
-/// geometry, so runs with different seeds were far from independent: on `subdivision`'s
-/// blob scene their floors spread by 0.2% where independent streams spread by 0.5%.)
+/// geometry, so runs with different seeds were far from independent: they understated the
+/// spread of results, and hid a heavy-tailed estimator that 1 independent stream in 6
+/// exposed, refine.cpp tooClose.)
 uint64_t hashLink(uint64_t seed, NodeRef s, NodeRef r) {
     Rng a(seed);
     Rng b(a.next() ^ s);
