@@ -52,8 +52,9 @@ TEST(MemoryLimit, StopsRefinementBelowTheLimitWithAValidSolution) {
     EXPECT_EQ(capped["limits"]["max_memory_bytes"].get<uint64_t>(), limit);
     // Under AddressSanitizer the process's RSS also holds ASan's shadow memory, redzones and
     // its 256 MB free quarantine, none of which the limit can account for.
-    if (!kAddressSanitizer)
+    if (!kAddressSanitizer) {
         EXPECT_LE(capped["memory_bytes"]["peak_rss"].get<double>(), double(limit)) << capped["memory_bytes"].dump();
+    }
     EXPECT_LT(capped["hierarchy"]["links"].get<uint64_t>(), linksFree);
     EXPECT_NE(r.err.find("memory limit"), std::string::npos) << r.describe();
 
