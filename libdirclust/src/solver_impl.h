@@ -251,7 +251,7 @@ struct Impl {
     /// Prefix sums over rootOrder of w·max(0, ±n_axis) for the six signed axes (table
     /// 2·axis + (1 if negative)), w the root's area or power, with guide tables: the
     /// proposal from which a large cluster's roots are drawn by projected area toward a
-    /// direction (transfer.cpp, RootSampler).
+    /// direction (root_sampler.h).
     struct AxisTables {
         std::array<std::vector<double>, 6> prefix;
         std::array<std::vector<uint32_t>, 6> guide;
