@@ -97,6 +97,23 @@ bool Impl::needsRefinement(const Link& l, double threshold) const {
     return refine;
 }
 
+uint8_t Impl::childVisible(const Link& l) const {
+    // Refined without rays (too close): what it was created with.
+    if (l.evaluated == Link::Evaluated::No) return l.visible;
+    // The parent's own fraction k/n alone gave the children of a link whose few rays were
+    // all blocked an oracle of 0 for good: never refined, whatever their own rays then
+    // found. On `cubes` 7433 such links (3% of them) carried 5% of all the transferred
+    // power, 110 times the threshold; one, from a sixth of the block to a ceiling cluster
+    // of 92 faces, was seen 75% visible by its own rays and gave a face beside the block
+    // 8 times the reference's radiosity (twice it now). Instead the parent's n rays update, as a posterior
+    // mean, the fraction it inherited (a prior worth one ray): (k + v0)/(n + 1). It is 1
+    // where both are, never 0 below a link that was visible, and still independent of the
+    // children's own rays.
+    const double n = samplesOf(l);
+    const double v = (n * l.visible + double(l.inheritedVisible)) / (n + 1);
+    return uint8_t(std::clamp(std::lround(v), l.inheritedVisible > 0 ? 1L : 0L, 255L));
+}
+
 bool Impl::tooClose(const Link& l, double threshold) const {
     const NodeRef s = l.source, r = l.receiver;
     // Between surface elements the exact point-to-polygon kernel is good at any distance,
@@ -278,7 +295,7 @@ bool Impl::refinePass(double epsilon, double deadline) {
                     c.receiver = cr;
                     if (inherits) {
                         c.boosted = boosted;
-                        c.visible = l.visible;
+                        c.visible = childVisible(l);
                     }
                 });
             }

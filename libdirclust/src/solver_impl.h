@@ -132,9 +132,12 @@ struct Link {
     /// Relative spread (max − min)/(max + min) of the oracle's kernel samples, in 1/255:
     /// how much the transfer varies across the link's ends.
     uint8_t oracleSpread = 0;
-    /// Visible fraction in 1/255: before evaluation the parent link's (255 for the first
-    /// links), after it the link's own.
+    /// Visible fraction in 1/255: before evaluation what the parent passed down
+    /// (Impl::childVisible; 255 for the first links), after it the link's own.
     uint8_t visible = 255;
+    /// The visible fraction the link was created with (its `visible` before evaluation), in
+    /// 1/255: the prior its own rays update for its children (Impl::childVisible).
+    uint8_t inheritedVisible = 255;
     bool partial() const { return visible > 0 && visible < 255; }  ///< neither fully visible nor blocked
 };
 
@@ -267,6 +270,8 @@ struct Impl {
     /// element of an explicit hierarchy; u3 is unused otherwise).
     SurfaceSample sampleElement(uint32_t e, double u1, double u2, double u3) const;
     bool hasFine(uint32_t e) const { return elements[e].fineBegin != kNone; }
+    /// The visible fraction a refined link passes to its children, for their oracle.
+    uint8_t childVisible(const Link& l) const;
     /// Some but not all of a link's visibility rays were blocked (never with extinction
     /// visibility, whose transmittance carries no sampling noise).
     bool raysPartlyBlocked(const Link& l) const { return options.visibility == VisibilityMode::Rays && l.partial(); }

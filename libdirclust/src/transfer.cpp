@@ -525,6 +525,7 @@ void Impl::evaluateLink(Link& link) const {
         link.oracle = float(kernelSum / n * (link.visible / 255.0));
         link.oracleSpread = uint8_t(std::lround(255 * (oracleMax > 0 ? (oracleMax - oracleMin) / (oracleMax + oracleMin) : 0.0)));
     }
+    if (link.evaluated == Link::Evaluated::No) link.inheritedVisible = link.visible;
     const double visibleFraction = options.visibility == VisibilityMode::Rays ? 1.0 - double(blockedCount) / total : tauSum / total;
     // Rounded, except that a partly visible link never reads as fully visible or blocked.
     long q = std::lround(visibleFraction * 255);
