@@ -36,6 +36,17 @@ void Impl::initialLinks() {
     for (uint32_t li = 0; li < lights.size(); ++li) add(makeRef(NodeKind::Light, li), makeRef(NodeKind::Cluster, 0));
 }
 
+/// The share of the threshold that a link's estimate times the variation of its transfer
+/// across its ends may reach (needsRefinement): variation errors are coherent, the same
+/// sign on many links, so they are held below the threshold (as in tooClose).
+constexpr double kVariationFraction = 0.1;
+/// The same for the variation of an exact link's source radiosity. At 0.1 the Cornell box's
+/// ceiling kept a deficit of 1.1% (0.5% at 0.03) and the wall of
+/// Refinement.ExactLinksCarryTheTransferOfTheirSourcesUnevenRadiosity 3.5% (1.5-2.2%); at
+/// 0.03 the box has 4 times the links (12k, 0.05 s), `cubes` 2.6% more, and its face error
+/// goes from 2.7-4.6% (non-emitting faces, seeds 1-3) to 1.9-2.1%.
+constexpr double kSourceVariationFraction = 0.03;
+
 /// Whether a link's transfer is too large (paper 3.2; its ends too close: tooClose). Reads
 /// only the link and the hierarchy: safe to call in parallel.
 bool Impl::needsRefinement(const Link& l, double threshold) const {
@@ -60,6 +71,26 @@ bool Impl::needsRefinement(const Link& l, double threshold) const {
         estimate = is * l.oracle * pr * rho;
     }
     bool refine = estimate > threshold;
+    if (!refine && l.kind == LinkKind::Exact && elements[refIndex(s)].childCount > 0) {
+        // An exact link carries the source's mean radiosity, while the receiver sees the
+        // source's parts unevenly: where the radiosity varies across the source, the link
+        // misses the covariance of B and the kernel. It does so the same way on many
+        // links: in a room lit from the ceiling the walls are brightest near the top,
+        // which the ceiling sees best and the floor least, so the Cornell box's ceiling got
+        // 2% less than the exact transfer of the solver's own radiosity (the floor 1.7%),
+        // a deficit the bounces compound (its walls 4-6% dark against the reference).
+        // Refined when (B_max − B_min) over the source's children (they exist once the
+        // source has been split as a receiver) times the oracle's transfer exceeds
+        // kSourceVariationFraction of the threshold.
+        const Element& es = elements[refIndex(s)];
+        double lo = 1e300, hi = 0;
+        for (uint32_t k = 0; k < es.childCount; ++k) {
+            const double b = elements[es.firstChild + k].radiosity.maxComponent();
+            lo = std::min(lo, b);
+            hi = std::max(hi, b);
+        }
+        refine = (hi - lo) * l.oracle * elements[refIndex(r)].area * rho > kSourceVariationFraction * threshold;
+    }
     if (!refine && l.kind == LinkKind::Intensity && refKind(r) == NodeKind::Cluster && canSubdivide(r)) {
         // A receiving cluster gets one E⊥ per link, pushed evenly to its members (times
         // their cosines); when the transfer varies much across it, its near members get too
@@ -72,7 +103,6 @@ bool Impl::needsRefinement(const Link& l, double threshold) const {
         // the block partly hidden and at grazing angles, got 27% too much, concentrated
         // beside the block; with this 12%, for 1% more links, two more sweeps and 11% more
         // time (face error 7.0% → 6.8%).
-        constexpr double kVariationFraction = 0.1;
         const double variation = l.boosted ? 1.0 : l.oracleSpread / 255.0;
         refine = estimate * variation > kVariationFraction * threshold;
     }

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "dirclust/form_factor.h"
 #include "solver_impl.h"
 #include "test_scenes.h"
 
@@ -43,18 +44,12 @@ Scene blockUnderCeiling() {
     return scene;
 }
 
-class Refinement : public ::testing::TestWithParam<uint64_t> {};
-
-TEST_P(Refinement, NoLinkThatCarriesLightHasAZeroOracle) {
-    const Scene scene = blockUnderCeiling();
-    SolverOptions options;  // the defaults: directional, L = 2, ε = 1e-3, 4 rays
-    options.seed = GetParam();
-    options.validate();
-    Impl d(scene, options);
+/// Runs the solver's passes down to ε, a few sweeps each (so that clusters radiate); the
+/// final sweeps are left out.
+void refineAndSweep(Impl& d, const SolverOptions& options) {
     d.start = 0;
     d.build();
     d.initialLinks();
-    // The solver's passes, a few sweeps each (so that clusters radiate), down to ε.
     for (double eps = options.epsilon * 8;; eps = std::max(options.epsilon, eps / 2)) {
         const bool refined = d.refinePass(eps, 0);
         d.collectLeaves();
@@ -66,6 +61,17 @@ TEST_P(Refinement, NoLinkThatCarriesLightHasAZeroOracle) {
         }
         if (eps <= options.epsilon && !refined) break;
     }
+}
+
+class Refinement : public ::testing::TestWithParam<uint64_t> {};
+
+TEST_P(Refinement, NoLinkThatCarriesLightHasAZeroOracle) {
+    const Scene scene = blockUnderCeiling();
+    SolverOptions options;  // the defaults: directional, L = 2, ε = 1e-3, 4 rays
+    options.seed = GetParam();
+    options.validate();
+    Impl d(scene, options);
+    refineAndSweep(d, options);
     // The power each link carries at the current radiosities: B_s F A_r, or I_s(ω) G P_r(−ω).
     double total = 0, zeroOracle = 0;
     size_t zeroCount = 0;
@@ -92,6 +98,66 @@ TEST_P(Refinement, NoLinkThatCarriesLightHasAZeroOracle) {
                                           << total;
 }
 
+// A wall lit by a point light close to its top edge, and a ceiling on that edge: the wall's
+// radiosity falls by orders of magnitude from the top down, and the ceiling sees the top
+// best. What the links from the wall deliver to the ceiling must be the exact transfer of
+// the wall's own (solved) radiosity, ∫∫ B(y) K(x, y), not the mean radiosity of coarse
+// source elements times their form factors.
+class SourceVariation : public ::testing::TestWithParam<uint64_t> {};
+
+TEST_P(SourceVariation, ExactLinksCarryTheTransferOfTheirSourcesUnevenRadiosity) {
+    Scene scene;
+    const uint32_t wallMaterial = test::addMaterial(scene, "wall", Rgb(0.8));
+    const uint32_t ceilingMaterial = test::addMaterial(scene, "ceiling", Rgb(0.5));
+    test::addQuad(scene, "wall", wallMaterial, {0, 0, 0}, {0, 1, 0}, {0, 1, 1}, {0, 0, 1});        // faces +x
+    test::addQuad(scene, "ceiling", ceilingMaterial, {0, 1, 0}, {1, 1, 0}, {1, 1, 1}, {0, 1, 1});  // faces −y
+    Light bulb;
+    bulb.name = "bulb";
+    bulb.type = LightType::Point;
+    bulb.position = {0.1, 0.85, 0.5};
+    bulb.intensity = Rgb(1);
+    scene.lights.push_back(bulb);
+    SolverOptions options;
+    options.clustering = Clustering::None;  // every link between the two is an element link
+    options.seed = GetParam();
+    options.validate();
+    Impl d(scene, options);
+    refineAndSweep(d, options);
+    ASSERT_GT(d.elements[d.roots[0]].normal.x, 0.99);
+    ASSERT_LT(d.elements[d.roots[1]].normal.y, -0.99);
+    // Through the links: Σ B_s F A_r over the wall → ceiling links, per unit ceiling area.
+    double delivered = 0;
+    size_t links = 0;
+    for (const Link& l : d.links) {
+        if (l.kind != LinkKind::Exact || d.elements[detail::refIndex(l.source)].object != 0) continue;
+        const detail::Element& er = d.elements[detail::refIndex(l.receiver)];
+        if (er.object != 1) continue;
+        delivered += d.elements[detail::refIndex(l.source)].radiosity.r * double(l.transfer) * er.area;
+        ++links;
+    }
+    delivered /= d.elements[d.roots[1]].area;
+    // Exactly: the wall's leaves' radiosities times their point-to-polygon form factors,
+    // at the midpoints of a 64 × 64 grid over the ceiling (nothing is in the way; the
+    // midpoint rule's error on these smooth, bounded factors is far below 0.1%).
+    constexpr int kGrid = 64;
+    double exact = 0;
+    for (int i = 0; i < kGrid; ++i)
+        for (int j = 0; j < kGrid; ++j) {
+            const detail::SurfaceSample x = d.sampleElement(d.roots[1], (i + 0.5) / kGrid, (j + 0.5) / kGrid, 0.5);
+            for (uint32_t leaf : d.leaves) {
+                const detail::Element& e = d.elements[leaf];
+                if (e.object == 0) exact += e.radiosity.r * pointToPolygonFormFactor(x.point, x.normal, e.corners.data(), e.count);
+            }
+        }
+    exact /= kGrid * kGrid;
+    ASSERT_GT(exact, 0);
+    // With the mean radiosity of coarse sources (before kSourceVariationFraction): 0.5-5.5%
+    // short over seeds 1-4 (151-166 links). Now 1.5-2.2% short (3400 links), what ε itself
+    // leaves (0.5% at ε = 1e-5). The bound sits between.
+    EXPECT_NEAR(delivered / exact, 1.0, 0.025) << links << " links";
+}
+
+INSTANTIATE_TEST_SUITE_P(Seeds, SourceVariation, ::testing::Values(1u, 2u, 3u, 4u));
 INSTANTIATE_TEST_SUITE_P(Seeds, Refinement, ::testing::Values(1u, 2u, 3u));
 
 }  // namespace
