@@ -106,6 +106,18 @@ bool Impl::needsRefinement(const Link& l, double threshold) const {
         const double variation = l.boosted ? 1.0 : l.oracleSpread / 255.0;
         refine = estimate * variation > kVariationFraction * threshold;
     }
+    if (!refine && l.kind == LinkKind::Intensity && refKind(s) == NodeKind::Cluster && canSubdivide(s)) {
+        // A radiating cluster is one I(ω) at its centre: where the kernel varies across its
+        // members (the oracle's spread over its source and receiver points, or 1 below a
+        // partly visible link), the members near the receiver give too little and the far
+        // ones too much, the same way on the many small links from a large cluster to a
+        // surface it lights from one side. On `cubes` the ceiling, lit only by the block,
+        // got 13-15% too much light (over seeds 1-4) with the receiving-cluster rule above
+        // alone; held like an exact link's source variation (kSourceVariationFraction):
+        // 9.5-14%, face error 6.5-6.9% → 5.8-6.2%, for 4% more links.
+        const double variation = l.boosted ? 1.0 : l.oracleSpread / 255.0;
+        refine = estimate * variation > kSourceVariationFraction * threshold;
+    }
     if (!refine && refKind(s) == NodeKind::Light && canSubdivide(r)) {
         // A narrow spot can miss every sample point of a large receiver that its cone
         // still crosses: bound the transfer by the peak intensity at the nearest

@@ -89,7 +89,9 @@ TEST(Clustering, CubesCeilingPatternIsDisplacedByDirectionalClusters) {
     // every direction and centres it over the cluster.
     const Scene scene = io::loadScene(DIRCLUST_SOURCE_DIR "/examples/cubes/scene.json");
     validate::ReferenceOptions ro;
-    ro.samples = 1024;  // the centroid's standard error ~0.01, a third of what is judged
+    // The power's standard error 0.005 and the centroid's 0.006 (at 1024 samples: 0.008,
+    // with the isotropic-directional margin on the power down to 3.3 of them).
+    ro.samples = 2048;
     const validate::ReferenceResult ref = validate::runReference(scene, ro);
     const auto directional = solve(scene, Clustering::Directional, VisibilityMode::Rays);
     const auto isotropic = solve(scene, Clustering::Isotropic, VisibilityMode::Rays);
@@ -109,6 +111,11 @@ TEST(Clustering, CubesCeilingPatternIsDisplacedByDirectionalClusters) {
     EXPECT_LT(std::abs(pd.power - pr.power), std::abs(pi.power - pr.power));
     EXPECT_LT(pd.centroidX, pi.centroidX) << "directional clusters must displace the pattern toward the light (−x)";
     EXPECT_LT(std::abs(pd.centroidX - pr.centroidX), std::abs(pi.centroidX - pr.centroidX));
+    // What reaches the ceiling comes through many links, each below the refinement
+    // threshold, whose errors share a sign; the directional solve puts 10% too much there
+    // (26% before links with a zero oracle were refined and before the variation across a
+    // radiating cluster was held to kSourceVariationFraction). Bounded at 15%.
+    EXPECT_LT(std::abs(pd.power - pr.power), 0.15 * pr.power);
 }
 
 TEST(Clustering, SlantedPlatesShadowNeedsDirectionalExtinction) {
