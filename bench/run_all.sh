@@ -55,8 +55,10 @@ commit() {
   if git rev-parse --short HEAD >/dev/null 2>&1; then
     local c
     c=$(git rev-parse --short HEAD)
-    # Its own outputs (bench/results) do not count: a run rewrites them.
-    git diff --quiet HEAD -- . ':(exclude)bench/results' 2>/dev/null || c="$c (with uncommitted changes)"
+    # Its own outputs (bench/results) do not count: a run rewrites them; nor does
+    # documentation (docs/, *.md), which cannot change what is measured.
+    git diff --quiet HEAD -- . ':(exclude)bench/results' ':(exclude)docs' ':(exclude)*.md' 2>/dev/null ||
+      c="$c (with uncommitted changes)"
     echo "$c"
   else
     echo "unknown"
