@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <map>
 
+#include <tbb/blocked_range.h>
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
 
@@ -443,20 +444,67 @@ Solution Solver::solution() const {
         out.polygonRadiosity[o].assign(d.scene.objects[o].polygonCount, Rgb());
         out.polygonArea[o].assign(d.scene.objects[o].polygonCount, 0.0);
     }
-    out.elements.reserve(order.size());
-    out.incidentSh1.reserve(order.size());
-    for (uint32_t li : order) {
-        const Element& e = d.elements[li];
-        SolutionElement se;
-        se.object = e.object;
-        se.face = e.face;
-        se.count = e.count;
-        for (int k = 0; k < 4; ++k) se.corners[size_t(k)] = d.toWorld(e.corners[size_t(k)]);
-        se.param = e.param;
-        se.normal = e.normal;
-        se.area = e.area * d.worldScale * d.worldScale;
-        se.radiosity = e.radiosity;
-        se.irradiance = e.irradiance;
+    // Each leaf's element and incident L1 SH are independent of the others: computed in
+    // parallel (the SH walks every cluster link above the leaf, the largest part of this
+    // function on `cubes`); the glossy slots and the per-polygon sums then serially, in
+    // leaf order, so the result does not depend on the thread count.
+    out.elements.resize(order.size());
+    out.incidentSh1.resize(order.size());
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, order.size(), 64), [&](const tbb::blocked_range<size_t>& range) {
+        double y[4];
+        for (size_t i = range.begin(); i != range.end(); ++i) {
+            const uint32_t li = order[i];
+            const Element& e = d.elements[li];
+            SolutionElement& se = out.elements[i];
+            se.object = e.object;
+            se.face = e.face;
+            se.count = e.count;
+            for (int k = 0; k < 4; ++k) se.corners[size_t(k)] = d.toWorld(e.corners[size_t(k)]);
+            se.param = e.param;
+            se.normal = e.normal;
+            se.area = e.area * d.worldScale * d.worldScale;
+            se.radiosity = e.radiosity;
+            se.irradiance = e.irradiance;
+            // L1 SH of the incident radiance. The solver's irradiance is known in total, not
+            // per direction at surfaces, so the directional part comes from the links into
+            // the element's ancestors (each link is an impulse from the direction of its
+            // source).
+            std::array<Rgb, 4>& sh = out.incidentSh1[i];
+            sh = {};
+            auto addImpulse = [&](const Rgb& perp, const Vec3& towardSource) {
+                shEvaluate(1, towardSource, y);
+                for (int j = 0; j < 4; ++j) sh[size_t(j)] += perp * y[j];
+            };
+            uint32_t root = li;
+            for (uint32_t a = li; a != kNone; a = d.elements[a].parent) {
+                root = a;
+                const NodeRef ref = makeRef(NodeKind::Element, a);
+                auto it = std::lower_bound(d.receivers.begin(), d.receivers.end(), ref);
+                if (it == d.receivers.end() || *it != ref) continue;
+                const size_t row = size_t(it - d.receivers.begin());
+                for (uint32_t k = d.linkBegin[row]; k < d.linkBegin[row + 1]; ++k) {
+                    const Link& l = d.links[k];
+                    const Vec3 w{l.direction[0], l.direction[1], l.direction[2]};
+                    const double c = std::max(0.05, -dot(e.normal, w));
+                    Rgb irr = l.kind == LinkKind::Exact ? d.elements[refIndex(l.source)].radiosity * double(l.transfer)
+                                                        : d.intensity(l.source, w, false) * double(l.transfer) * std::max(0.0, -dot(e.normal, w));
+                    addImpulse(irr / c, -w);
+                }
+            }
+            const uint32_t lc = d.elements[root].cluster;
+            if (d.options.gather == GatherMode::ImmediatePush)
+                for (uint32_t c = lc; c != kNone; c = d.clusters[c].parent)
+                    for (uint32_t k = d.clusterLinkBegin[c]; k < d.clusterLinkBegin[c + 1]; ++k) {
+                        const Link& l = d.links[k];
+                        const Vec3 w{l.direction[0], l.direction[1], l.direction[2]};
+                        if (-dot(e.normal, w) <= 0) continue;
+                        addImpulse(Rgb(d.impulse[k][0], d.impulse[k][1], d.impulse[k][2]), -w);
+                    }
+        }
+    });
+    for (size_t i = 0; i < order.size(); ++i) {
+        const Element& e = d.elements[order[i]];
+        SolutionElement& se = out.elements[i];
         if (e.glossy >= 0) {
             const size_t slot = size_t(e.glossy), n = size_t(shCount(d.glossyOrder[slot]));
             GlossyIntensity g;
@@ -464,50 +512,14 @@ Solution Solver::solution() const {
             g.coefficients.resize(n);
             // Intensities scale with area: back to world units.
             const double k = d.worldScale * d.worldScale;
-            for (size_t i = 0; i < n; ++i)
-                for (int ch = 0; ch < 3; ++ch) g.coefficients[i][ch] = d.glossyOut[d.glossyOffset[slot] + size_t(ch) * n + i] * k;
+            for (size_t j = 0; j < n; ++j)
+                for (int ch = 0; ch < 3; ++ch) g.coefficients[j][ch] = d.glossyOut[d.glossyOffset[slot] + size_t(ch) * n + j] * k;
             se.glossy = int32_t(out.glossy.size());
             out.glossy.push_back(std::move(g));
         }
-        out.elements.push_back(se);
         const Face& f = d.scene.objects[e.object].faces[e.face];
         out.polygonRadiosity[e.object][f.polygon] += e.radiosity * se.area;
         out.polygonArea[e.object][f.polygon] += se.area;
-        // L1 SH of the incident radiance. The solver's irradiance is known in total, not
-        // per direction at surfaces, so the directional part comes from the links into the
-        // element's ancestors (each link is an impulse from the direction of its source).
-        std::array<Rgb, 4> sh{};
-        double y[4];
-        auto addImpulse = [&](const Rgb& perp, const Vec3& towardSource) {
-            shEvaluate(1, towardSource, y);
-            for (int i = 0; i < 4; ++i) sh[size_t(i)] += perp * y[i];
-        };
-        uint32_t root = li;
-        for (uint32_t a = li; a != kNone; a = d.elements[a].parent) {
-            root = a;
-            const NodeRef ref = makeRef(NodeKind::Element, a);
-            auto it = std::lower_bound(d.receivers.begin(), d.receivers.end(), ref);
-            if (it == d.receivers.end() || *it != ref) continue;
-            const size_t row = size_t(it - d.receivers.begin());
-            for (uint32_t k = d.linkBegin[row]; k < d.linkBegin[row + 1]; ++k) {
-                const Link& l = d.links[k];
-                const Vec3 w{l.direction[0], l.direction[1], l.direction[2]};
-                const double c = std::max(0.05, -dot(e.normal, w));
-                Rgb irr = l.kind == LinkKind::Exact ? d.elements[refIndex(l.source)].radiosity * double(l.transfer)
-                                                    : d.intensity(l.source, w, false) * double(l.transfer) * std::max(0.0, -dot(e.normal, w));
-                addImpulse(irr / c, -w);
-            }
-        }
-        const uint32_t lc = d.elements[root].cluster;
-        if (d.options.gather == GatherMode::ImmediatePush)
-            for (uint32_t c = lc; c != kNone; c = d.clusters[c].parent)
-                for (uint32_t k = d.clusterLinkBegin[c]; k < d.clusterLinkBegin[c + 1]; ++k) {
-                    const Link& l = d.links[k];
-                    const Vec3 w{l.direction[0], l.direction[1], l.direction[2]};
-                    if (-dot(e.normal, w) <= 0) continue;
-                    addImpulse(Rgb(d.impulse[k][0], d.impulse[k][1], d.impulse[k][2]), -w);
-                }
-        out.incidentSh1.push_back(sh);
     }
     // faceElementBegin: cumulative counts per (object, face).
     std::vector<std::vector<uint32_t>> counts(d.scene.objects.size());
