@@ -147,10 +147,10 @@ uint8_t Impl::childVisible(const Link& l) const {
     // found. On `cubes` 7433 such links (3% of them) carried 5% of all the transferred
     // power, 110 times the threshold; one, from a sixth of the block to a ceiling cluster
     // of 92 faces, was seen 75% visible by its own rays and gave a face beside the block
-    // 8 times the reference's radiosity (twice it now). Instead the parent's n rays update, as a posterior
-    // mean, the fraction it inherited (a prior worth one ray): (k + v0)/(n + 1). It is 1
-    // where both are, never 0 below a link that was visible, and still independent of the
-    // children's own rays.
+    // 8 times the reference's radiosity (twice it now). Instead the parent's n rays
+    // update, as a posterior mean, the fraction it inherited (a prior worth one ray):
+    // (k + v0)/(n + 1). It is 1 where both are, never 0 below a link that was visible, and
+    // still independent of the children's own rays.
     const double n = samplesOf(l);
     const double v = (n * l.visible + double(l.inheritedVisible)) / (n + 1);
     return uint8_t(std::clamp(std::lround(v), l.inheritedVisible > 0 ? 1L : 0L, 255L));
