@@ -34,7 +34,7 @@ export ASAN_OPTIONS="detect_leaks=1:exitcode=86:abort_on_error=0:strict_string_c
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:exitcode=86"
 export LSAN_OPTIONS="suppressions=$PWD/tests/sanitizers/lsan.supp:print_suppressions=0"
 
-# The fast subset, about 60 s on 2 cores (the whole suite: about 240 s, 294 tests): the input
+# The fast subset, about 60 s on 2 cores (the whole suite: about 240 s, 310 tests): the input
 # readers, the bad-input matrix through the CLI, the fuzz regressions, the core math and the
 # small solves (SH, BRDFs, form factors, lights, Solver, refinement, energy), solution files
 # and compare.

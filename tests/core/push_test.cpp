@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "solver_impl.h"
+#include "solver_passes.h"
 #include "test_scenes.h"
 
 namespace dirclust {
@@ -47,20 +48,7 @@ PushCounts comparePushes(const Scene& scene) {
     options.epsilon = 2e-3;
     options.validate();
     Impl d(scene, options);
-    d.start = 0;
-    d.build();
-    d.initialLinks();
-    for (double eps = options.epsilon * 8;; eps = std::max(options.epsilon, eps / 2)) {
-        const bool refined = d.refinePass(eps, 0);
-        d.collectLeaves();
-        d.sortLinks();
-        d.computeClosure();
-        for (int sweep = 0; sweep < 3; ++sweep) {
-            d.gather(false);
-            d.pushPull(false);
-        }
-        if (eps <= options.epsilon && !refined) break;
-    }
+    test::refineAndSweep(d, options, 3);
     // A sweep's gather sets the links' impulses; the push then fills the slots from them.
     d.gather(false);
     d.pushPull(false);

@@ -8,6 +8,7 @@
 
 #include "dirclust/form_factor.h"
 #include "solver_impl.h"
+#include "solver_passes.h"
 #include "test_scenes.h"
 
 namespace dirclust {
@@ -44,25 +45,6 @@ Scene blockUnderCeiling() {
     return scene;
 }
 
-/// Runs the solver's passes down to ε, a few sweeps each (so that clusters radiate); the
-/// final sweeps are left out.
-void refineAndSweep(Impl& d, const SolverOptions& options) {
-    d.start = 0;
-    d.build();
-    d.initialLinks();
-    for (double eps = options.epsilon * 8;; eps = std::max(options.epsilon, eps / 2)) {
-        const bool refined = d.refinePass(eps, 0);
-        d.collectLeaves();
-        d.sortLinks();
-        d.computeClosure();
-        for (int sweep = 0; sweep < 4; ++sweep) {
-            d.gather(false);
-            d.pushPull(false);
-        }
-        if (eps <= options.epsilon && !refined) break;
-    }
-}
-
 class Refinement : public ::testing::TestWithParam<uint64_t> {};
 
 TEST_P(Refinement, NoLinkThatCarriesLightHasAZeroOracle) {
@@ -71,7 +53,7 @@ TEST_P(Refinement, NoLinkThatCarriesLightHasAZeroOracle) {
     options.seed = GetParam();
     options.validate();
     Impl d(scene, options);
-    refineAndSweep(d, options);
+    test::refineAndSweep(d, options, 4);
     // The power each link carries at the current radiosities: B_s F A_r, or I_s(ω) G P_r(−ω).
     double total = 0, zeroOracle = 0;
     size_t zeroCount = 0;
@@ -122,7 +104,7 @@ TEST_P(SourceVariation, ExactLinksCarryTheTransferOfTheirSourcesUnevenRadiosity)
     options.seed = GetParam();
     options.validate();
     Impl d(scene, options);
-    refineAndSweep(d, options);
+    test::refineAndSweep(d, options, 4);
     ASSERT_GT(d.elements[d.roots[0]].normal.x, 0.99);
     ASSERT_LT(d.elements[d.roots[1]].normal.y, -0.99);
     // Through the links: Σ B_s F A_r over the wall → ceiling links, per unit ceiling area.
