@@ -3,16 +3,20 @@
 // With a solve's output directory: loads DIR/solution.bin and the scene named by
 // DIR/report.json "scene". With a scene file: solves it first with the scene's solver
 // defaults (the `solver` block; SolverOptions defaults otherwise). Renders from the scene
-// camera (renderSolution, render.h) to a linear Rec.709 EXR.
+// camera (renderSolution, render.h) to a linear Rec.709 EXR, with the final gather
+// (final_gather.h) as the solve used it (report.json "final_gather"), so that rendering a
+// solve's DIR again gives its render.exr.
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
 #include "dirclust/error.h"
+#include "dirclust/final_gather.h"
 #include "dirclust/io/exr_image.h"
 #include "dirclust/io/lightmap.h"
 #include "dirclust/io/output_stage.h"
@@ -20,6 +24,7 @@
 #include "dirclust/io/solution_io.h"
 #include "dirclust/render.h"
 #include "dirclust/solver.h"
+#include "render_image.h"
 
 namespace fs = std::filesystem;
 
@@ -35,7 +40,33 @@ struct RenderArgs {
     bool half = false;
     std::string cameraFrom;
     double exposure = 0;
+    std::string finalGather;  ///< on | off; empty: as the solve did (DIR), else on
+    int gatherSamples = 0;    ///< 0: as the solve did (DIR), else 64
 };
+
+/// The final gather a solve used, from its report.json ("final_gather"), if it says.
+struct GatherSettings {
+    bool enabled = true;
+    int samples = 64;
+    uint64_t seed = 1;
+};
+
+GatherSettings gatherFromReport(const fs::path& dir) {
+    GatherSettings g;
+    std::ifstream in(dir / "report.json");
+    nlohmann::json report;
+    try {
+        in >> report;
+    } catch (const std::exception&) {
+        return g;  // sceneFromReport has read it already; nothing more to say here
+    }
+    if (report.contains("seed") && report["seed"].is_number_unsigned()) g.seed = report["seed"].get<uint64_t>();
+    const auto it = report.find("final_gather");
+    if (it == report.end() || !it->is_object()) return g;
+    if (it->contains("enabled") && (*it)["enabled"].is_boolean()) g.enabled = (*it)["enabled"].get<bool>();
+    if (it->contains("samples") && (*it)["samples"].is_number_integer()) g.samples = (*it)["samples"].get<int>();
+    return g;
+}
 
 fs::path sceneFromReport(const fs::path& dir) {
     const fs::path reportPath = dir / "report.json";
@@ -64,7 +95,9 @@ void run(const RenderArgs& args, const Globals& globals) {
         throw Error("dirclust render: give both --width and --height, or neither");
     Scene scene;
     Solution solution;
+    GatherSettings gs;
     if (fs::is_directory(input)) {
+        gs = gatherFromReport(input);
         scene = io::loadScene(sceneFromReport(input));
         const fs::path solutionPath = input / "solution.bin";
         solution = io::loadSolution(solutionPath);
@@ -81,7 +114,14 @@ void run(const RenderArgs& args, const Globals& globals) {
         solver.solve(makeProgress(globals));
         if (interrupted()) throw Cancelled();
         solution = solver.solution();
+        gs.seed = opt.seed;
     }
+    if (!args.finalGather.empty()) {
+        if (args.finalGather != "on" && args.finalGather != "off")
+            throw Error("--final-gather = \"" + args.finalGather + "\" is not one of on, off");
+        gs.enabled = args.finalGather == "on";
+    }
+    if (args.gatherSamples > 0) gs.samples = args.gatherSamples;
     if (!args.cameraFrom.empty()) {
         // Another view of the same solution: the camera of another scene file.
         const Scene view = io::loadScene(args.cameraFrom);
@@ -95,6 +135,18 @@ void run(const RenderArgs& args, const Globals& globals) {
     const int height = args.height > 0 ? args.height : camera.height;
     RenderOptions options;
     options.samplesPerAxis = args.samples;
+    std::unique_ptr<FinalGather> gather;
+    if (gs.enabled) {
+        FinalGatherOptions fo;
+        fo.samples = gs.samples;
+        fo.seed = gs.seed;
+        const ProgressCallback progress = makeProgress(globals);
+        gather = std::make_unique<FinalGather>(scene, solution, fo, [&](double f) {
+            return !progress || progress("final gather (faces)", f);
+        });
+        options.gather = gather.get();
+        options.seed = gs.seed;
+    }
     const Image image = renderSolution(scene, solution, camera, width, height, options);
 
     const fs::path out = args.out;
@@ -110,7 +162,7 @@ void run(const RenderArgs& args, const Globals& globals) {
         }
         io::writePngRgb8(stage.path(out.filename().string()), width, height, rgb8);
     } else if (out.extension() == ".exr") {
-        io::writeExrRgb(stage.path(out.filename().string()), width, height, image.rgb, args.half);
+        writeRenderExr(stage.path(out.filename().string()), image, args.half);
     } else {
         throw Error("--out " + out.string() + ": the extension must be .exr (linear) or .png (display)");
     }
@@ -134,6 +186,9 @@ void addRenderCommand(CLI::App& app, Globals& globals) {
     sub->add_option("--exposure", args->exposure, "PNG output: exposure in stops (default 0)");
     sub->add_option("--samples", args->samples, "Stratified samples per pixel axis (n x n; pixels on an edge get 2n x 2n more)")
         ->check(CLI::Range(1, 16));
+    sub->add_option("--final-gather", args->finalGather, "on | off (default: as the solve of DIR did; on for a scene)");
+    sub->add_option("--gather-samples", args->gatherSamples, "Final gather rays per pixel (default: as the solve did; 64)")
+        ->check(CLI::Range(1, 4096));
     sub->add_flag("--half", args->half, "16-bit half channels instead of 32-bit float");
     sub->callback([args, &globals] { run(*args, globals); });
 }

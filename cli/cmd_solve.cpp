@@ -2,11 +2,13 @@
 // report.json, faces.csv and the exported forms of DESIGN 4.3 into DIR.
 #include <cmath>
 #include <cstdio>
+#include <memory>
 
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
 #include "dirclust/error.h"
+#include "dirclust/final_gather.h"
 #include "dirclust/io/faces_csv.h"
 #include "dirclust/io/output_stage.h"
 #include "dirclust/io/scene_io.h"
@@ -27,7 +29,8 @@ struct SolveArgs {
     bool summary = false, noExports = false, floatExr = false;
     int lightmapSize = 256;
     double texelsPerUnit = 0;
-    std::string colorSpace = "lin_rec709", directional = "none";
+    std::string colorSpace = "lin_rec709", directional = "none", finalGather = "on";
+    int gatherSamples = 64;
     CLI::Option *clusteringOpt = nullptr, *shOrderOpt = nullptr, *epsilonOpt = nullptr, *visibilityOpt = nullptr,
                 *raysOpt = nullptr, *glossyCapOpt = nullptr;
 };
@@ -126,8 +129,27 @@ void runSolve(const SolveArgs& a, const Globals& globals) {
                                    " for the solver): the solution is coarser than epsilon asks");
     const Solution solution = solver.solution();
 
+    // The final gather: the leaf means here (faces.csv, report.json), the texels and the
+    // render's samples in the exports.
+    const auto tg = std::chrono::steady_clock::now();
+    std::unique_ptr<FinalGather> gather;
+    if (a.finalGather == "on") {
+        FinalGatherOptions fo;
+        fo.samples = a.gatherSamples;
+        fo.seed = a.seed;
+        const ProgressCallback progress = makeProgress(globals);
+        gather = std::make_unique<FinalGather>(scene, solution, fo, [&](double f) {
+            return !progress || progress("final gather (faces)", f);
+        });
+    } else if (a.finalGather != "off") {
+        throw Error("--final-gather = \"" + a.finalGather + "\" is not one of on, off");
+    }
+    if (interrupted()) throw Cancelled();
+    const Solution& shown = gather ? gather->gathered() : solution;
+    const double tGatherFaces = secondsSince(tg);
+
     const auto t2 = std::chrono::steady_clock::now();
-    stage.writeText("faces.csv", io::formatFacesCsv(scene, solution.polygonRadiosity, solution.polygonArea, nullptr));
+    stage.writeText("faces.csv", io::formatFacesCsv(scene, shown.polygonRadiosity, shown.polygonArea, nullptr));
     ExportOptions eo;
     eo.exports = !a.noExports;
     eo.lightmaps.maxSize = a.lightmapSize;
@@ -138,8 +160,10 @@ void runSolve(const SolveArgs& a, const Globals& globals) {
         throw Error("--directional = \"" + a.directional + "\" is not one of none, sh1");
     eo.lightmaps.directionalSh1 = a.directional == "sh1";
     eo.lightmaps.validate();
+    eo.gather = gather.get();
     const ExportSummary exported = writeSolveOutputs(stage, scene, solution, eo, makeProgress(globals));
-    const double tExport = secondsSince(t2);
+    const double tExport = secondsSince(t2) - exported.gatherSeconds;
+    const double tGather = tGatherFaces + exported.gatherSeconds;
 
     nlohmann::ordered_json r;
     r["scene"] = a.scene;
@@ -152,6 +176,21 @@ void runSolve(const SolveArgs& a, const Globals& globals) {
     r["rays"] = opt.rays;
     r["gather"] = toString(opt.gather);
     r["seed"] = opt.seed;
+    if (gather) {
+        const FinalGatherStats gs = gather->stats();
+        const double points = double(gs.points + gs.leafPoints);
+        const double rays = double(gs.rays + gs.leafRays);
+        r["final_gather"] = {{"enabled", true},
+                             {"samples", a.gatherSamples},
+                             {"points", gs.points},
+                             {"rays", gs.rays},
+                             {"leaf_points", gs.leafPoints},
+                             {"leaf_rays", gs.leafRays},
+                             {"rays_per_point", points > 0 ? rays / points : 0.0},
+                             {"seconds_per_million_points", points > 0 ? tGather / points * 1e6 : 0.0}};
+    } else {
+        r["final_gather"] = {{"enabled", false}};
+    }
     r["input"] = {{"polygons", scene.polygonCount()},
                   {"faces", scene.faceCount()},
                   {"lights", scene.lights.size()},
@@ -175,6 +214,7 @@ void runSolve(const SolveArgs& a, const Globals& globals) {
                      {"refine", st.timeRefine},
                      {"solve", st.timeSolve},
                      {"solver_total", tSolver},
+                     {"final_gather", tGather},
                      {"export", tExport},
                      {"total", total}};
     r["memory_bytes"] = {{"peak_rss", peakRssBytes()},
@@ -198,9 +238,9 @@ void runSolve(const SolveArgs& a, const Globals& globals) {
     for (size_t o = 0; o < scene.objects.size(); ++o) {
         double area = 0;
         Rgb b;
-        for (size_t p = 0; p < solution.polygonArea[o].size(); ++p) {
-            area += solution.polygonArea[o][p];
-            b += solution.polygonRadiosity[o][p] * solution.polygonArea[o][p];
+        for (size_t p = 0; p < shown.polygonArea[o].size(); ++p) {
+            area += shown.polygonArea[o][p];
+            b += shown.polygonRadiosity[o][p] * shown.polygonArea[o][p];
         }
         if (area > 0) b = b / area;
         objects.push_back({{"name", scene.objects[o].name}, {"area", area}, {"radiosity", {b.r, b.g, b.b}}});
@@ -260,6 +300,10 @@ void addSolveCommand(CLI::App& app, Globals& globals) {
     sub->add_option("--color-space", args->colorSpace, "Lightmap colour space in the OCIO config (default lin_rec709)");
     sub->add_flag("--float", args->floatExr, "32-bit float lightmaps (default half)");
     sub->add_option("--directional", args->directional, "Directional lightmap channels: none | sh1");
+    sub->add_option("--final-gather", args->finalGather,
+                    "on (default): every output gathers its last bounce at its own points | off: outputs read the solver's elements");
+    sub->add_option("--gather-samples", args->gatherSamples, "Final gather rays per point for indirect light (1..4096, default 64)")
+        ->check(CLI::Range(1, 4096));
     sub->callback([args, &globals] { runSolve(*args, globals); });
 }
 

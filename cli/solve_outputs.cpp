@@ -4,6 +4,8 @@
 #include <tbb/parallel_for.h>
 
 #include <atomic>
+#include <chrono>
+#include <optional>
 #include <exception>
 #include <functional>
 
@@ -15,6 +17,7 @@
 #include "dirclust/io/usd.h"
 #include "dirclust/reconstruct.h"
 #include "dirclust/render.h"
+#include "render_image.h"
 #include "usd_lightmaps.h"
 
 namespace dirclust::cli {
@@ -59,34 +62,51 @@ ExportSummary writeSolveOutputs(const io::OutputStage& stage, const Scene& scene
     io::saveSolution(solution, stage.path("solution.bin"));
     s.files.push_back("solution.bin");
     if (!options.exports) return s;
-    step("lightmaps, pov, ply, render", 0);
-    // One smooth field for every export that samples it (the render builds its own).
+    const FinalGather* gather = options.gather;
+    // What vertex colours and per-face exports show: the gathered leaf means, or the solver's.
+    const Solution& shown = gather ? gather->gathered() : solution;
     options.lightmaps.validate();
-    const RadiosityField field(scene, solution, options.lightmaps.reconstruct);
+    // One smooth field for every export that samples it.
+    std::optional<RadiosityField> ownField;
+    if (!gather) ownField.emplace(scene, solution, options.lightmaps.reconstruct);
+    const RadiosityField& field = gather ? gather->field() : *ownField;
     const io::PovOptions povOptions;
     const io::PlyOptions plyOptions;
-    const bool sharePov = sameReconstruct(povOptions.reconstruct, options.lightmaps.reconstruct);
-    const bool sharePly = sameReconstruct(plyOptions.reconstruct, options.lightmaps.reconstruct);
-    // Independent files, so they are written side by side: the lightmaps (parallel over
-    // objects inside), scene.pov and scene_physical.pov, scene.ply and render.exr. Each file
-    // depends only on its own inputs, so the bytes do not depend on the scheduling.
-    std::vector<std::string> lightmapFiles;
+    const ReconstructOptions& fieldOptions = gather ? gather->options().reconstruct : options.lightmaps.reconstruct;
+    const bool sharePov = sameReconstruct(povOptions.reconstruct, fieldOptions);
+    const bool sharePly = sameReconstruct(plyOptions.reconstruct, fieldOptions);
+    // The render and the lightmaps' texels are where the final gather spends its time: they
+    // run first, one after the other (each parallel inside), so that time is measured apart
+    // from the encoding and the other files.
+    if (scene.camera) {
+        step("render.exr", 0);
+        const auto t0 = std::chrono::steady_clock::now();
+        const int w = options.renderWidth > 0 ? options.renderWidth : scene.camera->width;
+        const int h = options.renderHeight > 0 ? options.renderHeight : scene.camera->height;
+        RenderOptions ro;
+        ro.gather = gather;
+        if (gather) ro.seed = gather->options().seed;
+        const Image image = renderSolution(scene, solution, *scene.camera, w, h, ro);
+        s.gatherSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        writeRenderExr(stage.path("render.exr"), image, false);
+    }
+    step("lightmaps", 0.3);
+    io::LightmapTimings lightmapTimes;
+    const std::vector<std::string> lightmapFiles =
+        io::writeLightmaps(stage, scene, shown, options.lightmaps, &field, gather, &lightmapTimes);
+    if (gather) s.gatherSeconds += lightmapTimes.bakeSeconds;
+    step("pov, ply", 0.8);
+    // Independent files, written side by side; each depends only on its own inputs, so the
+    // bytes do not depend on the scheduling.
     runJobs({
-        [&] { lightmapFiles = io::writeLightmaps(stage, scene, solution, options.lightmaps, &field); },
-        [&] { io::writePovScenes(stage, scene, solution, povOptions, sharePov ? &field : nullptr); },
-        [&] { io::writePly(stage.path("scene.ply"), scene, solution, plyOptions, sharePly ? &field : nullptr); },
-        [&] {
-            if (!scene.camera) return;
-            const int w = options.renderWidth > 0 ? options.renderWidth : scene.camera->width;
-            const int h = options.renderHeight > 0 ? options.renderHeight : scene.camera->height;
-            const Image image = renderSolution(scene, solution, *scene.camera, w, h);
-            io::writeExrRgb(stage.path("render.exr"), image.width, image.height, image.rgb, false);
-        },
+        [&] { io::writePovScenes(stage, scene, shown, povOptions, sharePov ? &field : nullptr); },
+        [&] { io::writePly(stage.path("scene.ply"), scene, shown, plyOptions, sharePly ? &field : nullptr); },
     });
     step("usd", 0.9);
     // scene.usda binds each object's lightmap (UsdUVTexture, raw colour space) and carries
     // per-vertex displayColor as a fallback.
-    const io::UsdExtras usdExtras = usdLightmapExtras(scene, solution, options.lightmaps, lightmapFiles, &field);
+    const io::UsdExtras usdExtras = usdLightmapExtras(scene, shown, options.lightmaps, lightmapFiles,
+                                                      sameReconstruct(fieldOptions, options.lightmaps.reconstruct) ? &field : nullptr);
     stage.writeText("scene.usda", io::writeUsda(scene, &usdExtras));
     s.files.insert(s.files.end(), lightmapFiles.begin(), lightmapFiles.end());
     s.files.insert(s.files.end(), {"scene.pov", "scene_physical.pov", "scene.usda", "scene.ply"});

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "commands.h"
+#include "dirclust/final_gather.h"
 #include "dirclust/io/lightmap.h"
 #include "dirclust/io/output_stage.h"
 #include "dirclust/scene.h"
@@ -16,11 +17,15 @@ struct ExportOptions {
     bool exports = true;          ///< false: only report.json, faces.csv and solution.bin
     io::LightmapOptions lightmaps;
     int renderWidth = 0, renderHeight = 0;  ///< 0 = the camera's resolution
+    /// When set (built on this scene and solution), every export carries the final gather:
+    /// lightmap texels and render samples gather at their points, vertex colours read its
+    /// gathered leaf means. solution.bin keeps the solver's solution.
+    const FinalGather* gather = nullptr;
 };
 
 struct ExportSummary {
     std::vector<std::string> files;  ///< relative paths written
-    double seconds = 0;
+    double gatherSeconds = 0;  ///< lightmap texels and render.exr, when gathered
 };
 
 /// Writes solution.bin, lightmaps/, scene.pov, scene_physical.pov, scene.usda, scene.ply

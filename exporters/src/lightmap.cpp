@@ -5,6 +5,8 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
+#include <functional>
 #include <cmath>
 #include <exception>
 #include <map>
@@ -396,28 +398,22 @@ ElementField makeIncidentSh1Field(const Scene& scene, const Solution& solution,
     return ElementField(scene, solution, values, 12, false, options);
 }
 
-Lightmap bakeLightmap(const Scene& scene, const RadiosityField& field,
-                      const ElementField* sh1Field, uint32_t object,
-                      const LightmapOptions& options) {
+LightmapTexels lightmapTexels(const Scene& scene, uint32_t object, const LightmapOptions& options) {
     const Object& obj = scene.objects.at(object);
-    Lightmap lm;
+    LightmapTexels lm;
     lm.uvs = lightmapUvs(scene, object, options);
     const int W = lm.uvs.width, H = lm.uvs.height;
     lm.width = W;
     lm.height = H;
     const size_t nt = size_t(W) * size_t(H);
-    lm.radiance.assign(nt * 3, 0.0f);
-    lm.texelArea.assign(nt, 0.0f);
+    lm.face.assign(nt, LightmapTexels::kNoFace);
+    lm.point.assign(nt, Vec3{});
+    lm.area.assign(nt, 0.0f);
     lm.state.assign(nt, TexelState::Empty);
-    if (sh1Field) lm.sh1.assign(nt * 12, 0.0f);
 
-    // Sample point per texel: face and world point; inside samples win over edge samples.
-    struct Sample {
-        uint32_t face = UINT32_MAX;
-        Vec3 point;
-        double distance = 1e300;
-    };
-    std::vector<Sample> samples(nt);
+    // Sample point per texel: face and world point; inside samples (distance 0) win over
+    // edge samples, nearer edge samples over farther ones.
+    std::vector<double> distance(nt, 1e300);
     const double edgeReach = 0.5 * std::sqrt(2.0) + 1e-9;
     for (uint32_t f = 0; f < obj.faces.size(); ++f) {
         const Face& face = obj.faces[f];
@@ -474,26 +470,49 @@ Lightmap bakeLightmap(const Scene& scene, const RadiosityField& field,
                         d = closestOnTriangle(t, c, l);
                         if (d > edgeReach) continue;
                     }
-                    lm.texelArea[i] += float(coverage(t, x, y) * perTexel);
-                    if (d >= samples[i].distance) continue;
-                    samples[i].face = f;
-                    samples[i].point = p[0] * l[0] + p[1] * l[1] + p[2] * l[2];
-                    samples[i].distance = d;
+                    lm.area[i] += float(coverage(t, x, y) * perTexel);
+                    if (d >= distance[i]) continue;
+                    lm.face[i] = f;
+                    lm.point[i] = p[0] * l[0] + p[1] * l[1] + p[2] * l[2];
+                    distance[i] = d;
                     lm.state[i] = d == 0 ? TexelState::Covered : TexelState::Edge;
                 }
         }
     }
+    return lm;
+}
+
+Lightmap bakeLightmap(const Scene& scene, const RadiosityField& field,
+                      const ElementField* sh1Field, uint32_t object,
+                      const LightmapOptions& options, const FinalGather* gather) {
+    const Object& obj = scene.objects.at(object);
+    LightmapTexels texels = lightmapTexels(scene, object, options);
+    Lightmap lm;
+    const int W = texels.width, H = texels.height;
+    lm.width = W;
+    lm.height = H;
+    const size_t nt = size_t(W) * size_t(H);
+    lm.radiance.assign(nt * 3, 0.0f);
+    if (sh1Field) lm.sh1.assign(nt * 12, 0.0f);
+    lm.texelArea = std::move(texels.area);
+    lm.state = std::move(texels.state);
+    lm.uvs = std::move(texels.uvs);
 
     tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rows) {
         for (int y = rows.begin(); y < rows.end(); ++y)
             for (int x = 0; x < W; ++x) {
                 const size_t i = size_t(y) * size_t(W) + size_t(x);
-                const Sample& s = samples[i];
-                if (s.face == UINT32_MAX) continue;
-                const Vec2 param = rootParamFromWorld(obj, obj.faces[s.face], s.point);
+                const uint32_t face = texels.face[i];
+                if (face == LightmapTexels::kNoFace) continue;
+                const Vec3& point = texels.point[i];
+                const Vec2 param = rootParamFromWorld(obj, obj.faces[face], point);
                 ElementLocation loc;
-                if (!field.field().locate(object, s.face, param, loc)) continue;
-                const Rgb b = field.radiosityAtElement(loc.element, loc.local) * kInvPi;
+                if (!field.field().locate(object, face, param, loc)) continue;
+                const Rgb b =
+                    (gather ? gather->radiosity(GatherPoint{loc.element, loc.local, point},
+                                                gather->pointKey(FinalGather::kTexels, object, i))
+                            : field.radiosityAtElement(loc.element, loc.local)) *
+                    kInvPi;
                 lm.radiance[i * 3 + 0] = float(b.r);
                 lm.radiance[i * 3 + 1] = float(b.g);
                 lm.radiance[i * 3 + 2] = float(b.b);
@@ -544,15 +563,13 @@ Lightmap bakeLightmap(const Scene& scene, const RadiosityField& field,
 
 namespace {
 
-// Bakes, converts and writes one object's lightmap (EXR, and PNG preview); returns the
+// Converts and writes one object's baked lightmap (EXR, and PNG preview); returns the
 // relative paths written, EXR first. Reads only shared const state, so objects run in
 // parallel; every file depends on its own object only.
-std::vector<std::string> writeObjectLightmap(const OutputStage& stage, const Scene& scene,
-                                             const RadiosityField& field, const ElementField* shField,
-                                             const LightmapColor& color, uint32_t o,
-                                             const std::string& stem, const LightmapOptions& options) {
+std::vector<std::string> writeObjectLightmap(const OutputStage& stage, const Lightmap& lm, bool sh1,
+                                             const LightmapColor& color, const std::string& stem,
+                                             const LightmapOptions& options) {
     std::vector<std::string> written;
-    Lightmap lm = bakeLightmap(scene, field, shField, o, options);
     const size_t nt = size_t(lm.width) * size_t(lm.height);
     std::vector<ExrChannel> channels;
     const char* names[3] = {"R", "G", "B"};
@@ -565,7 +582,7 @@ std::vector<std::string> writeObjectLightmap(const OutputStage& stage, const Sce
             channels.push_back(std::move(ch));
         }
     }
-    if (shField) {
+    if (sh1) {
         const char* layers[4] = {"sh.Y00", "sh.Y1m1", "sh.Y10", "sh.Y11"};
         std::vector<float> coeff(nt * 3);
         for (int k = 0; k < 4; ++k) {
@@ -598,9 +615,11 @@ std::vector<std::string> writeObjectLightmap(const OutputStage& stage, const Sce
 
 std::vector<std::string> writeLightmaps(const OutputStage& stage, const Scene& scene,
                                         const Solution& solution, const LightmapOptions& options,
-                                        const RadiosityField* sharedField) {
+                                        const RadiosityField* sharedField, const FinalGather* gather,
+                                        LightmapTimings* timings) {
     options.validate();
     const LightmapColor color(options);
+    if (gather) sharedField = &gather->field();
     std::optional<RadiosityField> ownField;
     if (!sharedField) ownField.emplace(scene, solution, options.reconstruct);
     const RadiosityField& field = sharedField ? *sharedField : *ownField;
@@ -616,31 +635,48 @@ std::vector<std::string> writeLightmaps(const OutputStage& stage, const Scene& s
     if (objects.empty()) return {};
     (void)stage.path("lightmaps/" + stems[objects.front()] + ".exr");  // creates lightmaps/ once
 
-    // One task per object (the bake parallelises over rows inside it). Isolation keeps a
-    // thread waiting inside one object's bake from picking up another whole object, so at
-    // most one lightmap per thread is in memory. Failures: the error of the first failing
-    // object (in object order) is rethrown, whatever the scheduling; objects after a known
-    // failure are skipped.
+    // Objects go in batches: each batch is baked, then written, one task per object (the
+    // bake parallelises over rows inside it), so that at most a batch of lightmaps is in
+    // memory and the bake's time (the final gather, when there is one) is told apart from
+    // the encoding's. Isolation keeps a thread waiting inside one object's bake from picking
+    // up another whole object. Failures: the error of the first failing object (in object
+    // order) is rethrown, whatever the scheduling; objects after a known failure are skipped.
     std::vector<std::vector<std::string>> perObject(objects.size());
     std::vector<std::exception_ptr> errors(objects.size());
     std::atomic<size_t> firstError{objects.size()};
     const ElementField* sh = shField ? &*shField : nullptr;
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, objects.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
-        for (size_t k = r.begin(); k < r.end(); ++k) {
-            if (k > firstError.load()) continue;
-            try {
-                tbb::this_task_arena::isolate([&] {
-                    perObject[k] = writeObjectLightmap(stage, scene, field, sh, color, objects[k],
-                                                       stems[objects[k]], options);
-                });
-            } catch (...) {
-                errors[k] = std::current_exception();
-                size_t current = firstError.load();
-                while (k < current && !firstError.compare_exchange_weak(current, k)) {
+    auto forEach = [&](size_t begin, size_t end, const std::function<void(size_t)>& job) {
+        tbb::parallel_for(tbb::blocked_range<size_t>(begin, end, 1), [&](const tbb::blocked_range<size_t>& r) {
+            for (size_t k = r.begin(); k < r.end(); ++k) {
+                if (k > firstError.load() || errors[k]) continue;  // a failed bake is not written
+                try {
+                    tbb::this_task_arena::isolate([&] { job(k); });
+                } catch (...) {
+                    errors[k] = std::current_exception();
+                    size_t current = firstError.load();
+                    while (k < current && !firstError.compare_exchange_weak(current, k)) {
+                    }
                 }
             }
+        });
+    };
+    constexpr size_t kBatch = 64;
+    std::vector<Lightmap> baked(std::min(kBatch, objects.size()));
+    for (size_t begin = 0; begin < objects.size() && firstError.load() == objects.size(); begin += kBatch) {
+        const size_t end = std::min(objects.size(), begin + kBatch);
+        const auto t0 = std::chrono::steady_clock::now();
+        forEach(begin, end, [&](size_t k) { baked[k - begin] = bakeLightmap(scene, field, sh, objects[k], options, gather); });
+        const auto t1 = std::chrono::steady_clock::now();
+        forEach(begin, end, [&](size_t k) {
+            perObject[k] = writeObjectLightmap(stage, baked[k - begin], sh != nullptr, color, stems[objects[k]], options);
+            baked[k - begin] = Lightmap();
+        });
+        const auto t2 = std::chrono::steady_clock::now();
+        if (timings) {
+            timings->bakeSeconds += std::chrono::duration<double>(t1 - t0).count();
+            timings->writeSeconds += std::chrono::duration<double>(t2 - t1).count();
         }
-    });
+    }
     if (firstError.load() < objects.size()) std::rethrow_exception(errors[firstError.load()]);
     std::vector<std::string> written;
     for (const auto& files : perObject) written.insert(written.end(), files.begin(), files.end());

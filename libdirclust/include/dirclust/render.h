@@ -19,6 +19,16 @@
 
 namespace dirclust {
 
+class FinalGather;
+
+/// What a pixel shows, as render.exr's "region" channel codes it.
+enum class PixelRegion : uint8_t {
+    Smooth = 0,    ///< one surface, fully lit or fully shadowed
+    Edge = 1,      ///< its samples saw different faces (edges, silhouettes)
+    Penumbra = 2,  ///< a shadow boundary: an emitter partly hidden from some sample
+    Emitter = 3,   ///< some sample saw the front of an emitter
+};
+
 /// A linear RGB float image, rows top to bottom.
 struct Image {
     int width = 0;
@@ -27,6 +37,8 @@ struct Image {
     /// 1 where some sample of the pixel saw the front of an emitter (for comparisons that
     /// exclude emitter pixels, DESIGN 5); empty when not computed.
     std::vector<uint8_t> emitterMask;
+    /// What each pixel shows (PixelRegion), for errors split by region; empty when not computed.
+    std::vector<uint8_t> region;
     Rgb at(int x, int y) const {
         const size_t i = (size_t(y) * size_t(width) + size_t(x)) * 3;
         return {rgb[i], rgb[i + 1], rgb[i + 2]};
@@ -37,8 +49,14 @@ struct RenderOptions {
     /// n: samples per pixel are n×n stratified, jittered; 1..16.
     int samplesPerAxis = 2;
     /// Pixels whose n×n samples hit different input faces (edges, silhouettes) are
-    /// resampled with 2n×2n samples (at most 16×16); the solution is smooth within a face.
+    /// integrated again with edgeSamplesPerAxis² samples (twice as many per axis, at most
+    /// 16, where an emitter is among them); the solution is smooth within a face.
     bool adaptive = true;
+    int edgeSamplesPerAxis = 8;  ///< 1..16
+    /// When set, pixels show the final gather at each sample (its field() elsewhere: on
+    /// emitters); the pixel's budget is shared by its samples. Must be built on the same
+    /// scene and solution.
+    const FinalGather* gather = nullptr;
     uint64_t seed = 1;  ///< jitter seed (results are deterministic for a seed)
     ReconstructOptions reconstruct;
 };

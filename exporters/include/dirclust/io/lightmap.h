@@ -1,8 +1,9 @@
 // Colour-managed OpenEXR lightmaps (DIR/lightmaps/NAME.exr), one per object, with an sRGB
 // PNG preview (NAME.png) and optional L1 SH directional channels. See docs/lightmaps.md.
 //
-// Texel values: outgoing radiance B/π (W/(m² sr) in scene units) of the smooth
-// reconstruction (reconstruct.h) at the texel's surface point, converted from the working
+// Texel values: outgoing radiance B/π (W/(m² sr) in scene units) at the texel's surface
+// point, final-gathered there (final_gather.h) or read from the smooth reconstruction
+// (reconstruct.h), converted from the working
 // space (scene-linear Rec.709) to `colorSpace` through OpenColorIO.
 //
 // UVs: the object's own (Object::uvs / Face::uv) when present, else generated: faces are
@@ -33,6 +34,7 @@
 #include <string>
 #include <vector>
 
+#include "dirclust/final_gather.h"
 #include "dirclust/reconstruct.h"
 #include "dirclust/scene.h"
 #include "dirclust/solution.h"
@@ -94,16 +96,37 @@ struct Lightmap {
     LightmapUvs uvs;
 };
 
+/// Where each texel of an object's lightmap is sampled: the points bakeLightmap evaluates
+/// (and the Monte Carlo reference of lightmaps traces). Texels are rows top to bottom.
+struct LightmapTexels {
+    static constexpr uint32_t kNoFace = UINT32_MAX;
+    int width = 0, height = 0;
+    LightmapUvs uvs;
+    /// The Object::faces entry the texel samples, kNoFace when no face reaches it. A texel
+    /// whose centre is inside a face's UV triangle samples that face there; an edge texel
+    /// samples the nearest point of the nearest face (see the header comment).
+    std::vector<uint32_t> face;
+    std::vector<Vec3> point;        ///< world point on `face` (unset for kNoFace)
+    std::vector<float> area;        ///< as Lightmap::texelArea
+    std::vector<TexelState> state;  ///< Covered, Edge, or Empty (kNoFace); never Dilated
+};
+
+/// The texel samples of object `object` (UVs as lightmapUvs). Deterministic for given
+/// options. Throws dirclust::Error as lightmapUvs does.
+LightmapTexels lightmapTexels(const Scene& scene, uint32_t object, const LightmapOptions& options);
+
 /// The smooth field of Solution::incidentSh1 (12 values per leaf, not clamped).
 /// Throws dirclust::Error when the solution has no incidentSh1 for its elements.
 ElementField makeIncidentSh1Field(const Scene& scene, const Solution& solution,
                                   const ReconstructOptions& options = {});
 
 /// Bakes object `object`; `sh1Field` (from makeIncidentSh1Field) fills Lightmap::sh1 when
-/// not null. Throws dirclust::Error for bad options or UVs. Uses TBB over rows.
+/// not null. With `gather`, each texel is the final gather at its sample point (keyed by
+/// object and texel, so deterministic), and `field` must be gather->field(); without it the
+/// texel reads `field`. Throws dirclust::Error for bad options or UVs. Uses TBB over rows.
 Lightmap bakeLightmap(const Scene& scene, const RadiosityField& field,
                       const ElementField* sh1Field, uint32_t object,
-                      const LightmapOptions& options);
+                      const LightmapOptions& options, const FinalGather* gather = nullptr);
 
 /// The colour conversion of lightmaps: an OCIO processor from the working space to the
 /// output space, and the display transform for previews.
@@ -159,8 +182,16 @@ void writePngRgb8(const std::filesystem::path& file, int width, int height,
 /// object, so the files are byte-identical whatever the thread count. On failure, throws
 /// the error of the first failing object in object order. `field`, when given, must be the
 /// RadiosityField of this scene and solution with options.reconstruct (exports share one).
+/// With `gather`, texels are final-gathered (bakeLightmap) and `field` is ignored.
+/// `timings`, when given, receives the wall time of baking and of writing, apart.
+struct LightmapTimings {
+    double bakeSeconds = 0;   ///< texel values (the final gather, when there is one)
+    double writeSeconds = 0;  ///< colour conversion and encoding
+};
 std::vector<std::string> writeLightmaps(const OutputStage& stage, const Scene& scene,
                                         const Solution& solution, const LightmapOptions& options,
-                                        const RadiosityField* field = nullptr);
+                                        const RadiosityField* field = nullptr,
+                                        const FinalGather* gather = nullptr,
+                                        LightmapTimings* timings = nullptr);
 
 }  // namespace dirclust::io

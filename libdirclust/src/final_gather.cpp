@@ -1,0 +1,554 @@
+#include "dirclust/final_gather.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <string>
+
+#include "dirclust/brdf.h"
+#include "dirclust/error.h"
+#include "dirclust/form_factor.h"
+#include "dirclust/light.h"
+#include "hash.h"
+#include "surface_rays.h"
+
+namespace dirclust {
+
+struct FinalGather::Emitter {
+    std::array<Vec3, 4> v{};
+    int count = 3;
+    Vec3 normal;
+    double area = 0;
+    double firstTriangle = 1;  ///< area fraction of triangle v0 v1 v2 (quads: the rest is v0 v2 v3)
+    Rgb emitted;               ///< π·Le, the emitter's radiosity of emission
+    bool twoSided = false;
+};
+
+namespace {
+
+// The R2 sequence (Roberts 2018): the rank-1 lattice of the plastic number, low-discrepancy
+// in 2D for every prefix, so a point's first n rays are stratified for any n.
+constexpr double kPlastic = 1.32471795724474602596;
+constexpr double kR2a = 1.0 / kPlastic, kR2b = 1.0 / (kPlastic * kPlastic);
+
+// The 4D Kronecker lattice of Roberts' R_d (d = 4: the root of x^5 = x + 1), shifted.
+constexpr double kR4 = 1.1673039782614187;
+struct Lattice4 {
+    double s[4];
+    explicit Lattice4(uint64_t key) {
+        for (double& v : s) {
+            key = detail::splitmix64(key);
+            v = detail::unitFromHash(key);
+        }
+    }
+    void point(uint64_t i, double* u) const {
+        double a = 1;
+        for (int k = 0; k < 4; ++k) {
+            a /= kR4;
+            u[k] = s[k] + double(i) * a;
+            u[k] -= std::floor(u[k]);
+        }
+    }
+};
+
+struct Lattice {
+    double s1, s2;  ///< Cranley-Patterson shift
+    explicit Lattice(uint64_t key) : s1(detail::unitFromHash(key)), s2(detail::unitFromHash(detail::splitmix64(key))) {}
+    void point(uint64_t i, double& u1, double& u2) const {
+        u1 = s1 + double(i) * kR2a;
+        u2 = s2 + double(i) * kR2b;
+        u1 -= std::floor(u1);
+        u2 -= std::floor(u2);
+    }
+};
+
+constexpr uint64_t kDomainIndirect = 0x1d1;
+constexpr uint64_t kDomainLeaf = 0x1ea;
+// Hits nearer than kNear leaf sizes are the near field (see the constructor).
+constexpr double kNear = 2.0;
+// The indirect field's components: indirect irradiance (RGB), its far part (RGB), and the
+// cosine-weighted fraction of directions that leave the near field.
+constexpr int kIndirectComponents = 7;
+// Below this open fraction a leaf's far light is negligible and its ratio meaningless; the
+// ratio is bounded so that a point more open than its leaf's mean cannot take more than
+// kMostOpenRatio times the leaf's far light.
+constexpr double kLeastOpen = 1e-3;
+constexpr double kMostOpenRatio = 4.0;
+
+Vec3 pointOnTriangle(const Vec3& a, const Vec3& b, const Vec3& c, double u1, double u2) {
+    const double su = std::sqrt(u1);
+    return a * (1 - su) + b * (su * (1 - u2)) + c * (su * u2);
+}
+
+Rgb clampZero(const Rgb& c) { return {std::max(0.0, c.r), std::max(0.0, c.g), std::max(0.0, c.b)}; }
+
+// Leaf-local coordinates of a stratified number pair, uniform by area on a triangle leaf
+// (barycentrics of corners 1 and 2) and by parameter on a quad leaf.
+Vec2 leafLocal(int count, double u1, double u2) {
+    if (count == 4) return {u1, u2};
+    const double su = std::sqrt(u1);
+    return {su * (1 - u2), su * u2};
+}
+
+Vec3 leafPoint(const SolutionElement& e, const Vec2& p) {
+    if (e.count == 3) return e.corners[0] * (1 - p.u - p.v) + e.corners[1] * p.u + e.corners[2] * p.v;
+    return e.corners[0] * ((1 - p.u) * (1 - p.v)) + e.corners[1] * (p.u * (1 - p.v)) + e.corners[2] * (p.u * p.v) +
+           e.corners[3] * ((1 - p.u) * p.v);
+}
+
+// Area mean of a field over a leaf: 4×4 Gauss–Legendre in the leaf's parameters, weighted
+// by the map's Jacobian (exact for the field's bilinear and bubble terms on parallelograms);
+// triangles through the collapsed square (u, v) -> (u(1-v), uv), Jacobian u.
+void leafMean(const RadiosityField& field, uint32_t element, const SolutionElement& e, Rgb& mean) {
+    static constexpr double x[4] = {0.0694318442029737, 0.3300094782075719, 0.6699905217924281, 0.9305681557970263};
+    static constexpr double w[4] = {0.1739274225687269, 0.3260725774312731, 0.3260725774312731, 0.1739274225687269};
+    Rgb sum;
+    double weight = 0;
+    for (int i = 0; i < 4; ++i)
+        for (int j = 0; j < 4; ++j) {
+            Vec2 local;
+            double jac;
+            if (e.count == 4) {
+                local = {x[i], x[j]};
+                const Vec3 du = (e.corners[1] - e.corners[0]) * (1 - x[j]) + (e.corners[2] - e.corners[3]) * x[j];
+                const Vec3 dv = (e.corners[3] - e.corners[0]) * (1 - x[i]) + (e.corners[2] - e.corners[1]) * x[i];
+                jac = length(cross(du, dv));
+            } else {
+                local = {x[i] * (1 - x[j]), x[i] * x[j]};
+                jac = x[i];
+            }
+            sum += field.radiosityAtElement(element, local) * (w[i] * w[j] * jac);
+            weight += w[i] * w[j] * jac;
+        }
+    mean = weight > 0 ? sum / weight : e.radiosity;
+}
+
+}  // namespace
+
+void FinalGatherOptions::validate() const {
+    if (samples < 1 || samples > 4096)
+        throw Error("final gather: samples = " + std::to_string(samples) + " is outside 1..4096");
+    if (pointsPerFace < 1 || pointsPerFace > 1024)
+        throw Error("final gather: points per face = " + std::to_string(pointsPerFace) + " is outside 1..1024");
+    if (passes < 1 || passes > 8)
+        throw Error("final gather: passes = " + std::to_string(passes) + " is outside 1..8");
+}
+
+FinalGather::~FinalGather() = default;
+
+FinalGather::FinalGather(const Scene& scene, const Solution& solution, const FinalGatherOptions& options,
+                         const std::function<bool(double)>& progress)
+    : m_scene(scene), m_solution(solution), m_options(options) {
+    options.validate();
+    const auto t0 = std::chrono::steady_clock::now();
+    m_rays = std::make_unique<detail::SurfaceRays>(scene, solution);
+    // Offsets off the surface: a few hundred float ulps of the scene's extent, far below
+    // any feature the solver resolves (contact shadows keep their extent).
+    m_offset = 4e-6 * m_rays->extent();
+    for (const Object& obj : scene.objects) {
+        const Material& m = scene.materials.at(obj.material);
+        if (!m.isEmitter()) continue;
+        for (const Face& f : obj.levels.empty() ? obj.faces : obj.levels.back().faces) {
+            Emitter e;
+            e.count = f.count;
+            for (int k = 0; k < f.count; ++k) e.v[size_t(k)] = obj.positions[f.v[size_t(k)]];
+            const Vec3 c1 = cross(e.v[1] - e.v[0], e.v[2] - e.v[0]);
+            const Vec3 c2 = f.count == 4 ? cross(e.v[2] - e.v[0], e.v[3] - e.v[0]) : Vec3{};
+            const double a1 = 0.5 * length(c1), a2 = 0.5 * length(c2);
+            e.area = a1 + a2;
+            if (!(e.area > 0)) continue;
+            e.normal = normalize(c1 + c2);
+            e.firstTriangle = a1 / e.area;
+            e.emitted = m.emission * kPi;
+            e.twoSided = m.twoSided;
+            m_emitters.push_back(e);
+        }
+    }
+
+    // The near field's reach: one distance for the whole scene, so that what a point gathers
+    // itself and what it reads from the far field's smooth reconstruction change nowhere
+    // abruptly (a per-leaf reach drew the leaves as patches): kNear sizes of the 90th
+    // percentile leaf, so that the far field hardly varies across most leaves.
+    {
+        std::vector<double> areas;
+        for (const SolutionElement& e : solution.elements) areas.push_back(e.area);
+        if (!areas.empty()) {
+            const size_t q = size_t(0.9 * double(areas.size() - 1));
+            std::nth_element(areas.begin(), areas.begin() + long(q), areas.end());
+            m_nearDistance = kNear * std::sqrt(areas[q]);
+        }
+    }
+    // Pass 1 reads the solver's own field; each later pass the previous pass's leaf means,
+    // with the close-hit correction that their direct/indirect split allows.
+    auto solverField = std::make_unique<RadiosityField>(scene, solution, options.reconstruct);
+    Level source{&solution, solverField.get(), nullptr};
+    std::unique_ptr<RadiosityField> previousField;
+    std::unique_ptr<ElementField> previousIndirect;
+    Solution previous;
+    for (int pass = 0; pass < options.passes; ++pass) {
+        Solution out = solution;
+        std::vector<Rgb> direct, near;
+        std::vector<double> escape;
+        leafMeans(source, out, direct, near, escape, progress, double(pass) / options.passes, double(pass + 1) / options.passes);
+        // The leaves' indirect irradiance (what close hits add to their direct light) and its
+        // far part (what output points add to their own near field), as smooth fields.
+        std::vector<double> indirect(out.elements.size() * kIndirectComponents);
+        for (size_t i = 0; i < out.elements.size(); ++i) {
+            double* v = &indirect[i * kIndirectComponents];
+            for (int c = 0; c < 3; ++c) {
+                const double total = std::max(0.0, out.elements[i].irradiance[c] - direct[i][c]);
+                v[c] = total;
+                v[3 + c] = std::max(0.0, total - near[i][c]);
+            }
+            v[6] = escape[i];
+        }
+        auto field = std::make_unique<RadiosityField>(scene, out, options.reconstruct);
+        auto indirectField =
+            std::make_unique<ElementField>(scene, out, indirect, kIndirectComponents, true, options.reconstruct);
+        // The new level replaces the one it was computed from.
+        previous = std::move(out);
+        previousField = std::move(field);
+        previousIndirect = std::move(indirectField);
+        source = Level{&previous, previousField.get(), previousIndirect.get()};
+    }
+    m_gathered = std::move(previous);
+    m_field = std::move(previousField);
+    m_indirect = std::move(previousIndirect);
+    m_level = Level{&m_gathered, m_field.get(), m_indirect.get()};
+    m_leafSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void FinalGather::leafMeans(const Level& source, Solution& out, std::vector<Rgb>& directMean,
+                            std::vector<Rgb>& nearMean, std::vector<double>& escapeMean,
+                            const std::function<bool(double)>& progress,
+                            double progressFrom, double progressTo) {
+    const Scene& scene = m_scene;
+    const Solution& solution = m_solution;
+    const FinalGatherOptions& options = m_options;
+    auto emittedOf = [&](const SolutionElement& e) {
+        return scene.materials[scene.objects[e.object].material].emission * kPi;
+    };
+    const RadiosityField& sourceField = *source.field;
+    const size_t leaves = solution.elements.size();
+    directMean.assign(leaves, Rgb());
+    nearMean.assign(leaves, Rgb());
+    escapeMean.assign(leaves, 0.0);
+    // Points per leaf: in proportion to its area, so that a large leaf (seen large) is known
+    // as well as a small one, about kPointBudget in all; at least minPoints, fewer in scenes
+    // whose leaves alone would pass the budget; at most kMostPoints.
+    constexpr double kPointBudget = 1e6;
+    constexpr double kMostPoints = 4096;
+    double totalArea = 0;
+    for (const SolutionElement& e : solution.elements) totalArea += e.area;
+    const double minPoints = std::max(4.0, std::min(double(options.pointsPerFace), 4e6 / double(std::max<size_t>(1, leaves))));
+    std::vector<uint64_t> leafRays(leaves, 0), leafPoints(leaves, 0);
+    const size_t chunk = std::max<size_t>(256, leaves / 50 + 1);
+    for (size_t begin = 0; begin < leaves; begin += chunk) {
+        const size_t end = std::min(leaves, begin + chunk);
+        tbb::parallel_for(tbb::blocked_range<size_t>(begin, end, 8), [&](const tbb::blocked_range<size_t>& r) {
+            for (size_t i = r.begin(); i < r.end(); ++i) {
+                const SolutionElement& e = solution.elements[i];
+                const SolutionElement& s = source.solution->elements[i];
+                const Rgb emitted = emittedOf(e);
+                const uint32_t n = uint32_t(std::clamp(
+                    std::ceil(totalArea > 0 ? kPointBudget * e.area / totalArea : 0.0), minPoints, kMostPoints));
+                // One 4D lattice per leaf: a point's position and its one indirect ray are
+                // stratified together, which converges far faster than independent points.
+                const uint64_t key = detail::hashKey(options.seed ^ kDomainLeaf, i);
+                const Lattice4 lattice(key);
+                // The source's smooth field is the control variate: its mean over the leaf is
+                // known (leafMean), and the gathered minus the field varies far less inside a
+                // leaf than the gathered radiosity does (distance fall-off is in both).
+                Rgb difference, differenceE, direct, near;
+                double escape = 0;
+                uint64_t rays = 0;
+                for (uint32_t j = 0; j < n; ++j) {
+                    double u[4];
+                    lattice.point(j, u);
+                    GatherPoint p;
+                    p.element = uint32_t(i);
+                    p.local = leafLocal(e.count, u[0], u[1]);
+                    p.position = leafPoint(e, p.local);
+                    const Sample g = gatherPoint(p, source, detail::hashKey(key, j), 0, 0, false, rays, &u[2]);
+                    const Rgb solved = sourceField.radiosityAtElement(uint32_t(i), p.local);
+                    difference += g.radiosity - solved;
+                    direct += g.direct;
+                    near += g.near;
+                    escape += g.escape;
+                    for (int c = 0; c < 3; ++c) {
+                        // The field's irradiance at the point, from its reflected part.
+                        const double reflected = s.radiosity[c] - emitted[c];
+                        const double solvedE = reflected > 0 && s.irradiance[c] > 0
+                                                   ? std::max(0.0, solved[c] - emitted[c]) * s.irradiance[c] / reflected
+                                                   : s.irradiance[c];
+                        differenceE[c] += g.irradiance[c] - solvedE;
+                    }
+                }
+                // The leaf's value: the field's exact mean over it plus the mean correction.
+                Rgb fieldMean, fieldMeanE;
+                leafMean(sourceField, uint32_t(i), s, fieldMean);
+                for (int c = 0; c < 3; ++c) {
+                    const double reflected = s.radiosity[c] - emitted[c];
+                    fieldMeanE[c] = reflected > 0 && s.irradiance[c] > 0
+                                        ? std::max(0.0, fieldMean[c] - emitted[c]) * s.irradiance[c] / reflected
+                                        : s.irradiance[c];
+                }
+                out.elements[i].radiosity = clampZero(fieldMean + difference / double(n));
+                out.elements[i].irradiance = clampZero(fieldMeanE + differenceE / double(n));
+                directMean[i] = direct / double(n);
+                nearMean[i] = near / double(n);
+                escapeMean[i] = escape / double(n);
+                leafRays[i] = rays;
+                leafPoints[i] = n;
+            }
+        });
+        if (progress && !progress(progressFrom + (progressTo - progressFrom) * double(end) / double(leaves)))
+            throw Cancelled();
+    }
+    for (size_t i = 0; i < leaves; ++i) {
+        m_leafPoints += leafPoints[i];
+        m_leafRays += leafRays[i];
+    }
+    // Per-polygon means as the solver forms them: area-weighted over the polygon's leaves
+    // (both sides of a two-sided polygon; its area is counted once).
+    for (size_t o = 0; o < out.polygonRadiosity.size(); ++o) {
+        std::vector<Rgb> sum(out.polygonRadiosity[o].size());
+        std::vector<double> area(sum.size(), 0);
+        for (size_t f = 0; f + 1 < solution.faceElementBegin[o].size(); ++f) {
+            const uint32_t polygon = scene.objects[o].faces[f].polygon;
+            for (uint32_t i = solution.faceElementBegin[o][f]; i < solution.faceElementBegin[o][f + 1]; ++i) {
+                sum.at(polygon) += out.elements[i].radiosity * out.elements[i].area;
+                area.at(polygon) += out.elements[i].area;
+            }
+        }
+        for (size_t p = 0; p < sum.size(); ++p)
+            if (area[p] > 0) out.polygonRadiosity[o][p] = sum[p] / area[p];
+    }
+}
+
+uint64_t FinalGather::pointKey(PointKind kind, uint64_t a, uint64_t b) const {
+    return detail::hashKey(detail::hashKey(m_options.seed, 0x0f9a7e00ull + uint64_t(kind)), a, b);
+}
+
+FinalGatherStats FinalGather::stats() const {
+    FinalGatherStats s;
+    s.points = m_points.load();
+    s.rays = m_pointRays.load();
+    s.leafPoints = m_leafPoints;
+    s.leafRays = m_leafRays;
+    s.leafSeconds = m_leafSeconds;
+    return s;
+}
+
+Rgb FinalGather::hitRadiance(const Level& source, const Vec3& origin, const Vec3& dir, double tFar, uint64_t key,
+                             uint64_t& rays, double& tHit) const {
+    detail::SurfaceHit hit;
+    tHit = INFINITY;
+    if (!m_rays->intersect(origin, dir, 0, tFar, hit)) return {};
+    tHit = hit.t;
+    const Vec3 y = origin + dir * hit.t;
+    const uint32_t element = hit.element;
+    const Vec3 normal = m_solution.elements[element].normal;
+    const Material& m = m_scene.materials[m_scene.objects[hit.object].material];
+    const Vec3 toViewer = -dir;
+    const bool front = dot(normal, toViewer) > 0;
+    if (!front && !m.twoSided) return {};
+    const SolutionElement& raw = m_solution.elements[element];
+    if (raw.glossy >= 0) {
+        const Rgb b = source.field->radiosityAtElement(element, source.field->field().localFromWorld(element, y));
+        Rgb l = elementRadiance(m_solution, raw, toViewer);
+        for (int c = 0; c < 3; ++c) l[c] = raw.radiosity[c] > 0 ? l[c] * b[c] / raw.radiosity[c] : 0;
+        return clampZero(l - m.emission);
+    }
+    // A hit closer than kClose leaf sizes lands where the field, smooth over the leaf, is
+    // seen at a large solid angle: direct light is evaluated there, over the field's
+    // indirect irradiance, so contacts and nearby shadows are not smeared.
+    constexpr double kClose = 2.0;
+    if (source.indirect && hit.t * hit.t < kClose * kClose * raw.area && !m.diffuse.isBlack()) {
+        const Vec3 side = front ? normal : -normal;
+        double indirect[kIndirectComponents];
+        source.indirect->evaluate(element, source.indirect->localFromWorld(element, y), indirect);
+        const Rgb e = directIrradiance(y + side * m_offset, side, key, 2, 2, rays) +
+                      Rgb(indirect[0], indirect[1], indirect[2]);
+        return m.diffuse * e * kInvPi;
+    }
+    // Elsewhere the leaf's mean: exact per leaf, where the smooth field is exact only per
+    // face (its plane fits, extrapolated to faces' corners, made a one-bounce gather in a
+    // closed room about 1% dark); a cosine-weighted integral does not see the steps.
+    const Rgb b = source.solution->elements[element].radiosity;
+    return clampZero(b - m.emission * kPi) * kInvPi;
+}
+
+Rgb FinalGather::directIrradiance(const Vec3& x, const Vec3& n, uint64_t key, int firstRays, int mostRays,
+                                  uint64_t& rays, PointShadow* shadow) const {
+    Rgb direct;
+    // Area emitters: exact unoccluded irradiance times a kernel-weighted visible fraction.
+    // Each emitter's rays are in proportion to its share of the unoccluded irradiance.
+    thread_local std::vector<Rgb> unoccluded;
+    unoccluded.assign(m_emitters.size(), Rgb());
+    double unoccludedMax = 0;
+    for (size_t k = 0; k < m_emitters.size(); ++k) {
+        const Emitter& em = m_emitters[k];
+        if (!em.twoSided && dot(em.normal, x - em.v[0]) <= 0) continue;
+        const double f = pointToPolygonFormFactor(x, n, em.v.data(), em.count);
+        if (!(f > 0)) continue;
+        unoccluded[k] = em.emitted * f;
+        unoccludedMax = std::max(unoccludedMax, unoccluded[k].maxComponent());
+    }
+    for (size_t k = 0; k < m_emitters.size(); ++k) {
+        const double weight = unoccluded[k].maxComponent();
+        if (!(weight > 0)) continue;
+        const Emitter& em = m_emitters[k];
+        const double importance = weight / unoccludedMax;
+        const int first = std::max(std::min(firstRays, 4), int(std::lround(firstRays * importance)));
+        const int most = std::max(first, int(std::lround(mostRays * importance)));
+        const Lattice lattice(detail::hashKey(key, k + 1));
+        double sumW = 0, sumWV = 0;
+        int visible = 0, blocked = 0;
+        for (int j = 0; j < most; ++j) {
+            if (j == first && (visible == 0 || blocked == 0)) break;  // no penumbra seen
+            double u1, u2;
+            lattice.point(uint64_t(j), u1, u2);
+            Vec3 y;
+            if (em.count == 3 || u1 < em.firstTriangle) {
+                const double a = em.count == 3 ? u1 : u1 / em.firstTriangle;
+                y = pointOnTriangle(em.v[0], em.v[1], em.v[2], a, u2);
+            } else {
+                y = pointOnTriangle(em.v[0], em.v[2], em.v[3], (u1 - em.firstTriangle) / (1 - em.firstTriangle), u2);
+            }
+            const Vec3 d = y - x;
+            const double r2 = lengthSquared(d);
+            if (!(r2 > 0)) continue;
+            const double w = std::max(0.0, dot(n, d)) * std::abs(dot(em.normal, d)) / (r2 * r2);
+            const double tFar = 1 - 2 * m_offset / std::sqrt(r2);
+            const bool hidden = tFar > 0 && m_rays->occluded(x, d, 0, tFar);
+            ++rays;
+            (hidden ? blocked : visible) += 1;
+            sumW += w;
+            if (!hidden) sumWV += w;
+        }
+        if (shadow && visible > 0 && blocked > 0) shadow->partial = true;
+        const double fraction = sumW > 0 ? sumWV / sumW : double(visible) / double(std::max(1, visible + blocked));
+        direct += unoccluded[k] * fraction;
+    }
+    // Point and spot lights: one shadow ray each.
+    for (size_t index = 0; index < m_scene.lights.size(); ++index) {
+        const Light& light = m_scene.lights[index];
+        const Vec3 d = light.position - x;
+        const double r2 = lengthSquared(d);
+        if (!(r2 > 0)) continue;
+        const double cosine = dot(n, d) / std::sqrt(r2);
+        if (!(cosine > 0)) continue;
+        const Rgb intensity = lightIntensity(light, -d);
+        if (intensity.isBlack()) continue;
+        ++rays;
+        if (m_rays->occluded(x, d, 0, 1)) continue;
+        if (shadow && index < 64) shadow->pointLightsVisible |= uint64_t(1) << index;
+        direct += intensity * (cosine / r2);
+    }
+    return direct;
+}
+
+FinalGather::Sample FinalGather::gatherPoint(const GatherPoint& p, const Level& source, uint64_t key, double share,
+                                             uint32_t slot, bool local, uint64_t& rays, const double* direction) const {
+    const SolutionElement& e = m_solution.elements[p.element];
+    const Material& m = m_scene.materials[m_scene.objects[e.object].material];
+    // Points that share a key are told apart by their slot: each slot gets a key of its own.
+    if (slot != 0) key = detail::hashKey(key, slot, 0x510);
+    Sample out;
+    const Rgb emitted = m.emission * kPi;
+    out.radiosity = emitted;
+    if (m.diffuse.isBlack() && !m.isGlossy()) return out;
+    const Vec3 n = e.normal;
+    const Vec3 x = p.position + n * m_offset;
+    const int samples = m_options.samples;
+    // At least 4 first shadow rays, so that "they all agree" means something (a single ray
+    // would always agree with itself and stop there).
+    const int first = std::max(std::min(4, samples), int(std::lround(share * samples * 0.25)));
+    const int most = std::max(first, int(std::lround(share * samples)));
+    out.direct = directIrradiance(x, n, key, first, most, rays, &out.shadow);
+    // Indirect: cosine-distributed rays reading the source. The near field is what they
+    // find within kNear leaf sizes of the receiving leaf: where the leaf's mean stops
+    // standing for the point (contacts, corners).
+    const double nearDistance = m_nearDistance;
+    Rgb indirect;
+    {
+        const int count = std::max(1, int(std::lround(share * samples)));
+        const Lattice lattice(detail::hashKey(key, kDomainIndirect));
+        Rgb sum, sumNear;
+        double escaped = 0;
+        for (int j = 0; j < count; ++j) {
+            double u1, u2;
+            if (direction) {
+                u1 = direction[0];
+                u2 = direction[1];
+            } else {
+                lattice.point(uint64_t(j), u1, u2);
+            }
+            double t = 0;
+            const Rgb l = hitRadiance(source, x, sampleCosineHemisphere(n, u1, u2), local ? nearDistance : INFINITY,
+                                      detail::hashKey(key, uint64_t(j), 0x68), rays, t);
+            sum += l;
+            if (t < nearDistance) sumNear += l;
+            else escaped += 1;
+        }
+        rays += uint64_t(count);
+        out.near = sumNear * (kPi / count);
+        out.escape = escaped / count;
+        if (!local) {
+            indirect = sum * (kPi / count);
+        } else {
+            // Far light from the source's smooth field of it (element resolution, no noise),
+            // through the directions this point's near field leaves open, relative to the
+            // leaf's mean of those (what nearby surfaces hide of the far light: contacts,
+            // corners); near light from this point's own rays.
+            double field[kIndirectComponents];
+            source.indirect->evaluate(p.element, p.local, field);
+            const double open = field[6] > kLeastOpen ? std::min(out.escape / field[6], kMostOpenRatio) : 0.0;
+            indirect = Rgb(field[3], field[4], field[5]) * open + out.near;
+        }
+    }
+    out.irradiance = out.direct + indirect;
+    if (!m.isGlossy()) {
+        out.radiosity = emitted + m.diffuse * out.irradiance;
+        return out;
+    }
+    // Glossy: what the solver reflected, scaled by gathered over solved irradiance.
+    for (int c = 0; c < 3; ++c) {
+        const double reflected = std::max(0.0, e.radiosity[c] - emitted[c]);
+        out.radiosity[c] += e.irradiance[c] > 0 ? reflected * out.irradiance[c] / e.irradiance[c]
+                                                : m.diffuse[c] * out.irradiance[c];
+    }
+    return out;
+}
+
+Rgb FinalGather::radiosity(const GatherPoint& point, uint64_t key, double share, uint32_t slot) const {
+    return radiosityAndShadow(point, key, share, slot, nullptr);
+}
+
+Rgb FinalGather::radiosityAndShadow(const GatherPoint& point, uint64_t key, double share, uint32_t slot,
+                                    PointShadow* shadow) const {
+    uint64_t rays = 0;
+    const Sample s = gatherPoint(point, m_level, key, share, slot, true, rays);
+    m_points.fetch_add(1, std::memory_order_relaxed);
+    m_pointRays.fetch_add(rays, std::memory_order_relaxed);
+    if (shadow) *shadow = s.shadow;
+    return s.radiosity;
+}
+
+Rgb FinalGather::radiance(const GatherPoint& point, const Vec3& toViewer, uint64_t key, double share,
+                          uint32_t slot, PointShadow* shadow) const {
+    const SolutionElement& e = m_solution.elements[point.element];
+    const Material& m = m_scene.materials[m_scene.objects[e.object].material];
+    if (dot(e.normal, toViewer) <= 0 && !m.twoSided) return {};
+    const Rgb b = radiosityAndShadow(point, key, share, slot, shadow);
+    if (e.glossy < 0) return b * kInvPi;
+    Rgb l = elementRadiance(m_solution, e, toViewer);
+    for (int c = 0; c < 3; ++c) l[c] = e.radiosity[c] > 0 ? l[c] * b[c] / e.radiosity[c] : 0;
+    return l;
+}
+
+}  // namespace dirclust
