@@ -63,7 +63,7 @@ struct FinalGatherOptions {
     int samples = 64;
     /// Least sample points per leaf for the leaf means (fewer in scenes of over 62,500
     /// leaves, so that these stay near 4 million points), 1..1024. Leaves get points in
-    /// proportion to their area, a million in all, at most 4096 each.
+    /// proportion to their area, 250,000 in all per pass, at most 4096 each.
     int pointsPerFace = 64;
     uint64_t seed = 1;
     ReconstructOptions reconstruct;
@@ -160,8 +160,9 @@ private:
     /// numbers in [0,1) for the cosine map; the leaf means stratify those themselves).
     Sample gatherPoint(const GatherPoint& point, const Level& source, uint64_t key, double share, uint32_t slot,
                        bool local, uint64_t& rays, const double* direction = nullptr) const;
-    Rgb directIrradiance(const Vec3& point, const Vec3& normal, uint64_t key, int firstRays, int mostRays,
-                         uint64_t& rays, PointShadow* shadow = nullptr) const;
+    /// At surface point `point`, shadow rays from `origin` (the point moved off the surface).
+    Rgb directIrradiance(const Vec3& point, const Vec3& origin, const Vec3& normal, uint64_t key, int firstRays,
+                         int mostRays, uint64_t& rays, PointShadow* shadow = nullptr) const;
     Rgb hitRadiance(const Level& source, const Vec3& origin, const Vec3& dir, double tFar, uint64_t key,
                     uint64_t& rays, double& tHit) const;
     void leafMeans(const Level& source, Solution& out, std::vector<Rgb>& direct, std::vector<Rgb>& near,

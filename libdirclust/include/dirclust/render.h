@@ -48,11 +48,12 @@ struct Image {
 struct RenderOptions {
     /// n: samples per pixel are n×n stratified, jittered; 1..16.
     int samplesPerAxis = 2;
-    /// Pixels whose n×n samples hit different input faces (edges, silhouettes) are
-    /// integrated again with edgeSamplesPerAxis² samples (twice as many per axis, at most
-    /// 16, where an emitter is among them); the solution is smooth within a face.
+    /// Pixels on an edge (their samples, or a neighbour's first sample, hit other faces) or
+    /// in a penumbra (with a gather: an emitter partly hidden from a sample of theirs or of
+    /// a neighbour) are integrated again with edgeSamplesPerAxis² samples (twice as many per
+    /// axis, at most 16, next to an emitter, whose edges have the most contrast).
     bool adaptive = true;
-    int edgeSamplesPerAxis = 8;  ///< 1..16
+    int edgeSamplesPerAxis = 4;  ///< 1..16
     /// When set, pixels show the final gather at each sample (its field() elsewhere: on
     /// emitters); the pixel's budget is shared by its samples. Must be built on the same
     /// scene and solution.
