@@ -107,8 +107,10 @@ void runSolve(const SolveArgs& a, const Globals& globals) {
         throw Error("--max-memory: " + std::to_string(processLimit) + " bytes leaves nothing for the solver: the loaded " +
                     "scene and the runtime already use " + std::to_string(inUse) + " bytes");
     opt.maxMemoryBytes = uint64_t(budget);
-    // Per leaf after the solve: the Solution (~350 B), solution.bin and faces.csv buffers.
-    opt.outputBytesPerLeaf = 1024;
+    // Per leaf after the solve: the Solution (~350 B), solution.bin and faces.csv buffers;
+    // with the final gather also its leaf geometry for Embree, the gathered solutions of two
+    // passes and their smooth fields (~3 KB).
+    opt.outputBytesPerLeaf = a.finalGather == "off" ? 1024 : 4096;
     opt.validate();
 
     const auto t1 = std::chrono::steady_clock::now();
@@ -283,7 +285,8 @@ void addSolveCommand(CLI::App& app, Globals& globals) {
     sub->add_option("--sh-window", args->window, "none | hanning | lanczos (default none)")->default_val("none");
     args->epsilonOpt = sub->add_option("--epsilon", args->epsilon, "Refinement threshold relative to emitted power (default 1e-3)")
                            ->check(numberAtLeast(0, true));
-    sub->add_option("--time-budget", args->timeBudget, "Seconds for refinement and solve (0 = unlimited)")
+    sub->add_option("--time-budget", args->timeBudget,
+                    "Seconds for refinement and solve (0 = unlimited; the final gather and exports come after)")
         ->check(numberAtLeast(0, false));
     args->visibilityOpt = sub->add_option("--visibility", args->visibility, "rays | extinction | isotropic-extinction");
     args->raysOpt = sub->add_option("--rays", args->rays, "Occlusion rays per link (1..1024, default 4)")->check(CLI::Range(1, 1024));

@@ -27,7 +27,8 @@ struct ValidateArgs {
     bool quick = false, stability = false, noPovray = false, noImages = false;
     std::string samples = "0", epsList, orders, mcSamples, spp = "0", width = "0", height = "0",
                 threads = "0";
-    std::string timeBudget, povray = "povray", gnuplot = "gnuplot";
+    std::string timeBudget, povray = "povray", gnuplot = "gnuplot", finalGather = "on";
+    int gatherSamples = 64;
 };
 
 std::vector<std::string> splitList(const std::string& text) {
@@ -157,6 +158,10 @@ void runValidateCommand(const ValidateArgs& a, const Globals& globals) {
                 throw Error("validate: --time-budget value '" + a.timeBudget + "' is negative");
         }
         o.povray = !a.noPovray;
+        if (a.finalGather != "on" && a.finalGather != "off")
+            throw Error("--final-gather = \"" + a.finalGather + "\" is not one of on, off");
+        o.finalGather = a.finalGather == "on";
+        o.gatherSamples = a.gatherSamples;
         o.images = !a.noImages;
         o.povrayExecutable = a.povray;
         o.gnuplotExecutable = a.gnuplot;
@@ -210,6 +215,9 @@ void addValidateCommand(CLI::App& app, Globals& globals) {
         ->type_name("SECONDS");
     sub->add_option("--threads", args->threads, "Worker threads (0 = all cores)")->type_name("N");
     sub->add_flag("--no-povray", args->noPovray, "Skip the POV-Ray cross-check");
+    sub->add_option("--final-gather", args->finalGather, "on (default): solver rows include the final gather, as solve does | off");
+    sub->add_option("--gather-samples", args->gatherSamples, "Final gather rays per point (default 64)")
+        ->check(CLI::Range(1, 4096));
     sub->add_flag("--no-images", args->noImages, "Skip image comparisons (and POV-Ray)");
     sub->add_option("--povray", args->povray, "POV-Ray executable (default: povray on PATH)")
         ->type_name("PATH");

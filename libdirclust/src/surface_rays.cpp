@@ -45,7 +45,16 @@ SurfaceRays::SurfaceRays(const Scene& scene, const Solution& solution) {
     for (uint32_t i = 0; i < solution.elements.size(); ++i)
         objectElements.at(solution.elements[i].object).push_back(i);
     for (uint32_t o = 0; o < scene.objects.size(); ++o) {
-        const bool twoSided = scene.materials.at(scene.objects[o].material).twoSided;
+        // Two-sided with leaves for both sides (as the solver makes them): each side is hit
+        // from the side it faces. A solution built with one leaf per place is hit either way.
+        bool twoSided = false;
+        if (scene.materials.at(scene.objects[o].material).twoSided) {
+            const Object& obj = scene.objects[o];
+            for (uint32_t i : objectElements[o]) {
+                const SolutionElement& e = solution.elements[i];
+                if (e.face < obj.faces.size() && dot(e.normal, faceNormal(obj, obj.faces[e.face])) < 0) twoSided = true;
+            }
+        }
         Geometry info;
         info.object = o;
         std::vector<float> verts;

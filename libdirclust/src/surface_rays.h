@@ -6,7 +6,8 @@
 // Sides: a one-sided leaf is hit from either side (its back is black, and blocks). The two
 // sides of a two-sided face are leaves of their own at the same place, with opposite
 // normals; a first-hit query sees only the side that faces the ray (an intersection filter
-// drops the other), so the side hit is the side lit. Occlusion queries see both.
+// drops the other), so the side hit is the side lit. Occlusion queries see both. (Objects
+// with leaves for one side only, as solutions built by hand may have, are hit either way.)
 #pragma once
 
 #include <cstdint>

@@ -103,11 +103,14 @@ TEST(Interrupt, TimeBudgetReturnsAValidCompleteSolution) {
                                 "1", "--time-budget", "0.5"},
                                120);
     ASSERT_EQ(r.exitStatus, 0) << r.describe();
-    // The budget governs refinement and solve; loading, building and exporting this scene
-    // take well under a second. Machines are noisy: 5x the budget plus a second of overhead.
-    EXPECT_LT(r.seconds, 5 * budget + 1.0) << r.describe();
-
     const auto report = nlohmann::json::parse(readFile(out / "report.json"));
+    // The budget governs refinement and solve (the final gather and the exports come after
+    // and are timed apart); loading and building this scene take well under a second.
+    // Machines are noisy: 5x the budget plus a second of overhead.
+    EXPECT_LT(report["timing_s"]["solver_total"].get<double>() + report["timing_s"]["load"].get<double>(),
+              5 * budget + 1.0)
+        << report["timing_s"].dump();
+
     EXPECT_EQ(report["limits"]["time_budget_s"], budget);
     EXPECT_EQ(report["limits"]["time_budget_exhausted"], true) << report["limits"].dump();
     EXPECT_LT(report["timing_s"]["refine"].get<double>() + report["timing_s"]["solve"].get<double>(), 5 * budget)

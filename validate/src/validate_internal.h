@@ -91,7 +91,9 @@ struct SweepRow {
     double relativeRms = 0;
     double maxFaceRelativeError = 0;
     bool resolvable = false;
-    std::optional<double> imageRelativeRms;  ///< against the reference image (usable pixels)
+    /// Against the reference image (usable pixels), its noise taken out (measured² − noise²).
+    std::optional<double> imageRelativeRms;
+    std::optional<double> imageRelativeRmsMeasured;  ///< before the noise is taken out
     std::optional<double> imageSeconds;      ///< seconds + the render's time
     bool imageResolvable = false;
 };

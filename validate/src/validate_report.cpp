@@ -674,6 +674,7 @@ std::string writeValidationReport(ValidationData& data, const fs::path& dir,
                 row["max_face_rel_error"] = jsonNumber(r.maxFaceRelativeError);
                 row["resolvable"] = r.resolvable;
                 row["image_rel_rms"] = jsonNumber(r.imageRelativeRms);
+                row["image_rel_rms_measured"] = jsonNumber(r.imageRelativeRmsMeasured);
                 row["image_seconds"] = jsonNumber(r.imageSeconds);
                 row["image_resolvable"] =
                     r.imageRelativeRms ? nlohmann::ordered_json(r.imageResolvable) : nullptr;

@@ -17,8 +17,10 @@
 #include <fstream>
 #include <functional>
 #include <limits>
+#include <memory>
 
 #include "dirclust/error.h"
+#include "dirclust/final_gather.h"
 #include "dirclust/io/output_stage.h"
 #include "dirclust/io/scene_io.h"
 #include "dirclust/render.h"
@@ -75,15 +77,18 @@ class RunProgress {
 };
 
 struct SolveOutcome {
-    double seconds = 0;
+    double seconds = 0;  ///< solve, and the final gather's leaf means when there is one
     int repeats = 0;
     SolverStats stats;
-    Solution solution;
+    std::shared_ptr<const Solution> solution;
+    std::shared_ptr<const FinalGather> gather;  ///< on `solution`; null when off
     bool cancelled = false;
+    /// What faces.csv shows: the gathered leaf means, or the solver's.
+    const Solution& shown() const { return gather ? gather->gathered() : *solution; }
 };
 
-SolveOutcome timedSolve(const Scene& scene, const SolverOptions& options, double repeatBelow,
-                        const ProgressCallback& relay) {
+SolveOutcome timedSolve(const Scene& scene, const SolverOptions& options, const FinalGatherOptions* gather,
+                        double repeatBelow, const ProgressCallback& relay) {
     SolveOutcome outcome;
     outcome.seconds = std::numeric_limits<double>::infinity();
     bool cancelled = false;
@@ -98,13 +103,17 @@ SolveOutcome timedSolve(const Scene& scene, const SolverOptions& options, double
         const Clock::time_point t0 = Clock::now();
         Solver solver(scene, options);
         solver.solve(watch);
-        const double seconds = secondsSince(t0);
         if (cancelled) throw Cancelled();
+        auto solution = std::make_shared<const Solution>(solver.solution());
+        std::shared_ptr<const FinalGather> gathered;
+        if (gather) gathered = std::make_shared<const FinalGather>(scene, *solution, *gather);
+        const double seconds = secondsSince(t0);
         ++outcome.repeats;
         if (seconds < outcome.seconds) outcome.seconds = seconds;
         if (attempt == 0) {
             outcome.stats = solver.stats();
-            outcome.solution = solver.solution();
+            outcome.solution = std::move(solution);
+            outcome.gather = std::move(gathered);
         }
         if (seconds >= repeatBelow ||
             (options.timeBudgetSeconds > 0 && outcome.stats.budgetExhausted))
@@ -135,9 +144,17 @@ ReferenceOutcome timedReference(const Scene& scene, const ReferenceOptions& opti
     return outcome;
 }
 
+/// An error measured against a reference of relative noise `noise` (the noise of the mean
+/// of its two independent images), with that noise taken out: E|a − r|² = |a − t|² + σ².
+double withoutNoise(double measured, double noise) {
+    return std::sqrt(std::max(0.0, measured * measured - noise * noise));
+}
+
 /// Renders and times like timedSolve (fastest of up to 3 when short).
-Image timedRender(const Scene& scene, const Solution& solution, const Camera& camera, int width,
-                  int height, const RenderOptions& options, double repeatBelow, double& seconds) {
+Image timedRender(const Scene& scene, const SolveOutcome& solved, const Camera& camera, int width, int height,
+                  RenderOptions options, double repeatBelow, double& seconds) {
+    const Solution& solution = *solved.solution;
+    options.gather = solved.gather.get();
     Image image;
     seconds = std::numeric_limits<double>::infinity();
     for (int attempt = 0; attempt < 3; ++attempt) {
@@ -344,6 +361,10 @@ ValidationOutcome runValidation(const ValidateOptions& options, const std::files
     // use the default 2×2 samples per pixel (4×4 rendered the Cornell box in 0.32 s of a
     // 0.33 s solve + render, for an image error of 0.134 against 0.136 at 2×2).
     RenderOptions renderOptions;
+    // Every solver row is the solve and, as solve does by default, its final gather: faces
+    // from the gathered leaf means, images gathered per pixel sample (timed with the solve).
+    FinalGatherOptions gatherOptions;
+    gatherOptions.samples = options.gatherSamples;
 
     // ---------------------------------------------------------------------------------------
     // The sweep.
@@ -366,11 +387,11 @@ ValidationOutcome runValidation(const ValidateOptions& options, const std::files
     const size_t totalRuns = configs.size() * data.epsilons.size();
     size_t runIndex = 0;
 
-    Solution defaultSolution;
+    SolveOutcome defaultSolution;
     bool haveDefault = false;
     std::vector<float> solverImage;
     std::vector<uint8_t> emitterMask;
-    std::vector<std::pair<size_t, Solution>> imageQueue;  // rows whose image is rendered below
+    std::vector<std::pair<size_t, SolveOutcome>> imageQueue;  // rows whose image is rendered below
 
     progress.stage("sweep");
     for (const Config& config : configs) {
@@ -399,7 +420,8 @@ ValidationOutcome runValidation(const ValidateOptions& options, const std::files
             opt.gather = config.gather;
             opt.epsilon = epsilon;
             const SolveOutcome solved =
-                timedSolve(scene, opt, options.repeatBelowSeconds, progress.relay(fraction));
+                timedSolve(scene, opt, options.finalGather ? &gatherOptions : nullptr, options.repeatBelowSeconds,
+                           progress.relay(fraction));
             const SolverStats& st = solved.stats;
             row.seconds = solved.seconds;
             row.repeats = solved.repeats;
@@ -413,8 +435,8 @@ ValidationOutcome runValidation(const ValidateOptions& options, const std::files
             row.converged = st.converged;
             row.budgetExhausted = st.budgetExhausted;
             const CompareResult cmp =
-                compareFaces(facesTable(scene, solved.solution.polygonRadiosity,
-                                        solved.solution.polygonArea, nullptr),
+                compareFaces(facesTable(scene, solved.shown().polygonRadiosity,
+                                        solved.shown().polygonArea, nullptr),
                              referenceFaces, "solver", "reference");
             row.relativeRms = cmp.relativeRms;
             row.maxFaceRelativeError = cmp.worstFace ? cmp.worstFace->relativeError : 0;
@@ -438,10 +460,10 @@ ValidationOutcome runValidation(const ValidateOptions& options, const std::files
             data.sweep.push_back(row);
             const bool imageCurve = defaultConfig;
             if (row.isDefault) {
-                defaultSolution = solved.solution;
+                defaultSolution = solved;
                 haveDefault = true;
             } else if (data.imagesAvailable && imageCurve) {
-                imageQueue.push_back({data.sweep.size() - 1, solved.solution});
+                imageQueue.push_back({data.sweep.size() - 1, solved});
             }
         }
     }
@@ -543,7 +565,8 @@ ValidationOutcome runValidation(const ValidateOptions& options, const std::files
         // Sweep rows: the default's image and those queued.
         const int d = defaultRow(data);
         SweepRow& def = data.sweep[size_t(d)];
-        def.imageRelativeRms = maskedRelativeRms(solverImage, referenceImage, usable);
+        def.imageRelativeRmsMeasured = maskedRelativeRms(solverImage, referenceImage, usable);
+        def.imageRelativeRms = withoutNoise(*def.imageRelativeRmsMeasured, data.referenceImageNoise);
         def.imageSeconds = def.seconds + renderSeconds;
         def.imageResolvable = *def.imageRelativeRms >= imageLimit;
         for (const auto& [index, solution] : imageQueue) {
@@ -552,7 +575,8 @@ ValidationOutcome runValidation(const ValidateOptions& options, const std::files
                                           renderOptions, options.repeatBelowSeconds, seconds);
             SweepRow& row = data.sweep[index];
             row.imageSeconds = row.seconds + seconds;
-            row.imageRelativeRms = maskedRelativeRms(img.rgb, referenceImage, usable);
+            row.imageRelativeRmsMeasured = maskedRelativeRms(img.rgb, referenceImage, usable);
+            row.imageRelativeRms = withoutNoise(*row.imageRelativeRmsMeasured, data.referenceImageNoise);
             row.imageResolvable = *row.imageRelativeRms >= imageLimit;
         }
         imageQueue.clear();
@@ -577,7 +601,9 @@ ValidationOutcome runValidation(const ValidateOptions& options, const std::files
             row.seed = ro.seed;
             row.seconds = run.seconds;
             row.repeats = run.repeats;
-            row.relativeRms = maskedRelativeRms(run.result.image, referenceImage, usable);
+            // The same measure as the solver rows': the reference's noise taken out.
+            row.relativeRms = withoutNoise(maskedRelativeRms(run.result.image, referenceImage, usable),
+                                           data.referenceImageNoise);
             row.resolvable = row.relativeRms >= imageLimit;
             data.imageCurve.push_back(row);
         }
@@ -636,7 +662,7 @@ ValidationOutcome runValidation(const ValidateOptions& options, const std::files
             progress.stage("povray");
             PovInputs in;
             in.scene = &scene;
-            in.solution = &defaultSolution;
+            in.solution = &defaultSolution.shown();
             in.width = data.width;
             in.height = data.height;
             in.quick = options.quick;

@@ -172,6 +172,10 @@ struct ValidateOptions {
     bool gatherModes = true;
     /// Also run the stability cases and include them in the report.
     bool stability = false;
+    /// Solver rows include the final gather (final_gather.h), as `solve` does by default:
+    /// their faces are the gathered leaf means and their images gathered per pixel sample.
+    bool finalGather = true;
+    int gatherSamples = 64;  ///< FinalGatherOptions::samples
 };
 
 struct ValidationOutcome {
