@@ -194,6 +194,7 @@ FinalGather::FinalGather(const Scene& scene, const Solution& solution, const Fin
     Level source{&solution, solverField.get(), nullptr};
     std::unique_ptr<RadiosityField> previousField;
     std::unique_ptr<ElementField> previousIndirect;
+    std::vector<Rgb> previousLeafIndirect;
     Solution previous;
     for (int pass = 0; pass < options.passes; ++pass) {
         Solution out = solution;
@@ -212,6 +213,10 @@ FinalGather::FinalGather(const Scene& scene, const Solution& solution, const Fin
             }
             v[6] = escape[i];
         }
+        std::vector<Rgb> leafIndirect(out.elements.size());
+        for (size_t i = 0; i < out.elements.size(); ++i)
+            leafIndirect[i] = Rgb(indirect[i * kIndirectComponents], indirect[i * kIndirectComponents + 1],
+                                  indirect[i * kIndirectComponents + 2]);
         auto field = std::make_unique<RadiosityField>(scene, out, options.reconstruct);
         auto indirectField =
             std::make_unique<ElementField>(scene, out, indirect, kIndirectComponents, true, options.reconstruct);
@@ -219,12 +224,14 @@ FinalGather::FinalGather(const Scene& scene, const Solution& solution, const Fin
         previous = std::move(out);
         previousField = std::move(field);
         previousIndirect = std::move(indirectField);
-        source = Level{&previous, previousField.get(), previousIndirect.get()};
+        previousLeafIndirect = std::move(leafIndirect);
+        source = Level{&previous, previousField.get(), previousIndirect.get(), &previousLeafIndirect};
     }
     m_gathered = std::move(previous);
     m_field = std::move(previousField);
     m_indirect = std::move(previousIndirect);
-    m_level = Level{&m_gathered, m_field.get(), m_indirect.get()};
+    m_leafIndirect = std::move(previousLeafIndirect);
+    m_level = Level{&m_gathered, m_field.get(), m_indirect.get(), &m_leafIndirect};
     m_leafSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
@@ -366,16 +373,14 @@ Rgb FinalGather::hitRadiance(const Level& source, const Vec3& origin, const Vec3
         for (int c = 0; c < 3; ++c) l[c] = raw.radiosity[c] > 0 ? l[c] * b[c] / raw.radiosity[c] : 0;
         return clampZero(l - m.emission);
     }
-    // A hit closer than kClose leaf sizes lands where the field, smooth over the leaf, is
-    // seen at a large solid angle: direct light is evaluated there, over the field's
-    // indirect irradiance, so contacts and nearby shadows are not smeared.
+    // A hit closer than kClose leaf sizes lands where the leaf's mean is seen at a large
+    // solid angle: direct light is evaluated there, over the leaf's mean indirect irradiance,
+    // so contacts and nearby shadows are not smeared. (The mean, not the smooth field: close
+    // hits are mostly near edges and corners, where the field's plane fits read about 1% low.)
     constexpr double kClose = 2.0;
-    if (source.indirect && hit.t * hit.t < kClose * kClose * raw.area && !m.diffuse.isBlack()) {
+    if (source.leafIndirect && hit.t * hit.t < kClose * kClose * raw.area && !m.diffuse.isBlack()) {
         const Vec3 side = front ? normal : -normal;
-        double indirect[kIndirectComponents];
-        source.indirect->evaluate(element, source.indirect->localFromWorld(element, y), indirect);
-        const Rgb e = directIrradiance(y, y + side * m_offset, side, key, 2, 2, rays) +
-                      Rgb(indirect[0], indirect[1], indirect[2]);
+        const Rgb e = directIrradiance(y, y + side * m_offset, side, key, 2, 2, rays) + (*source.leafIndirect)[element];
         return m.diffuse * e * kInvPi;
     }
     // Elsewhere the leaf's mean: exact per leaf, where the smooth field is exact only per

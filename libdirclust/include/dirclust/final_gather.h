@@ -17,8 +17,7 @@
 //   they land: (B(y) − π·Le(y))/π with B(y) the mean of the leaf hit (the emitted part is
 //   E_direct's), glossy leaves through their outgoing SH distribution. A hit closer than two
 //   leaf sizes, where a leaf's mean would be seen at a large solid angle (contacts), gets
-//   its direct light evaluated there, over the smooth field of the leaves' indirect
-//   irradiance.
+//   its direct light evaluated there, over the leaf's mean indirect irradiance.
 //
 // Levels. At construction every leaf gets the area mean of this estimate over stratified
 // points, with the source's smooth field as control variate and as many points as its face
@@ -143,6 +142,7 @@ public:
         /// Per leaf 7 values: indirect irradiance (RGB), its part from beyond the near distance
         /// (RGB), and the fraction of directions that reach beyond it.
         const ElementField* indirect = nullptr;
+        const std::vector<Rgb>* leafIndirect = nullptr;  ///< per leaf: its mean indirect irradiance
     };
 
 private:
@@ -177,6 +177,7 @@ private:
     Solution m_gathered;
     std::unique_ptr<RadiosityField> m_field;
     std::unique_ptr<ElementField> m_indirect;
+    std::vector<Rgb> m_leafIndirect;
     Level m_level;
     double m_offset = 0;
     double m_nearDistance = 0;
