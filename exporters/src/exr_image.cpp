@@ -76,4 +76,37 @@ ExrRgbImage readExrRgb(const std::filesystem::path& path) {
     return image;
 }
 
+std::vector<float> readExrChannel(const std::filesystem::path& path, const std::string& name) {
+    std::vector<float> values;
+    try {
+        Imf::InputFile file(path.c_str());
+        if (!file.header().channels().findChannel(name)) return values;
+        const Imath::Box2i window = file.header().dataWindow();
+        const size_t width = size_t(window.max.x - window.min.x + 1);
+        const size_t height = size_t(window.max.y - window.min.y + 1);
+        values.assign(width * height, 0.0f);
+        Imf::FrameBuffer frame;
+        frame.insert(name, Imf::Slice::Make(Imf::FLOAT, values.data(), window, sizeof(float),
+                                            sizeof(float) * width));
+        file.setFrameBuffer(frame);
+        file.readPixels(window.min.y, window.max.y);
+    } catch (const std::exception& e) {
+        throw Error(path.string() + ": cannot read channel '" + name + "' of EXR image: " +
+                    e.what());
+    }
+    return values;
+}
+
+std::optional<std::array<float, 8>> readExrChromaticities(const std::filesystem::path& path) {
+    try {
+        Imf::InputFile file(path.c_str());
+        if (!Imf::hasChromaticities(file.header())) return std::nullopt;
+        const Imf::Chromaticities& c = Imf::chromaticities(file.header());
+        return std::array<float, 8>{c.red.x,  c.red.y,  c.green.x, c.green.y,
+                                    c.blue.x, c.blue.y, c.white.x, c.white.y};
+    } catch (const std::exception& e) {
+        throw Error(path.string() + ": cannot read EXR header: " + e.what());
+    }
+}
+
 }  // namespace dirclust::io

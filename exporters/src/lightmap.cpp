@@ -660,7 +660,8 @@ std::vector<std::string> writeLightmaps(const OutputStage& stage, const Scene& s
             }
         });
     };
-    constexpr size_t kBatch = 64;
+    // Twice the worker threads: enough to keep them busy, few lightmaps in memory at once.
+    const size_t kBatch = 2 * size_t(std::max(1, tbb::this_task_arena::max_concurrency()));
     std::vector<Lightmap> baked(std::min(kBatch, objects.size()));
     for (size_t begin = 0; begin < objects.size() && firstError.load() == objects.size(); begin += kBatch) {
         const size_t end = std::min(objects.size(), begin + kBatch);

@@ -134,6 +134,54 @@ TEST(Lightmap, DilationFillsThePaddingAndNoTexelIsNegativeOrNaN) {
     EXPECT_GT(covered, int(0.9 * 20 * 20 * (2 * 0.5 + 2 * 2 + 2 * 1)));
 }
 
+// lightmapTexels is what bakeLightmap samples: same layout, areas and states; every
+// sampled texel's point lies on its face, and the bake's value there is the field's at that
+// point; texels outside every face's reach have no face.
+TEST(Lightmap, TexelSamplesAreWhatTheBakeEvaluates) {
+    const test::RoomScene room = test::makeRoom();
+    const RadiosityField field(room.scene, room.solution);
+    io::LightmapOptions options;
+    options.maxSize = 64;
+    for (uint32_t o = 0; o < room.scene.objects.size(); ++o) {
+        const Object& obj = room.scene.objects[o];
+        const io::LightmapTexels texels = io::lightmapTexels(room.scene, o, options);
+        const io::Lightmap lm = io::bakeLightmap(room.scene, field, nullptr, o, options);
+        ASSERT_EQ(texels.width, lm.width);
+        ASSERT_EQ(texels.height, lm.height);
+        const size_t count = size_t(lm.width) * size_t(lm.height);
+        ASSERT_EQ(texels.face.size(), count);
+        ASSERT_EQ(texels.point.size(), count);
+        ASSERT_EQ(texels.area, lm.texelArea);
+        size_t sampled = 0;
+        for (size_t i = 0; i < count; ++i) {
+            const io::TexelState state = texels.state[i];
+            EXPECT_NE(state, io::TexelState::Dilated);
+            if (lm.state[i] != io::TexelState::Dilated) {
+                EXPECT_EQ(state, lm.state[i]) << i;
+            }
+            if (texels.face[i] == io::LightmapTexels::kNoFace) {
+                EXPECT_EQ(state, io::TexelState::Empty) << i;
+                EXPECT_EQ(texels.area[i], 0.0f) << i;
+                continue;
+            }
+            ++sampled;
+            ASSERT_LT(texels.face[i], obj.faces.size());
+            EXPECT_NE(state, io::TexelState::Empty) << i;
+            const Face& face = obj.faces[texels.face[i]];
+            const Vec3 n = faceNormal(obj, face);
+            EXPECT_NEAR(dot(texels.point[i] - obj.positions[face.v[0]], n), 0.0, 1e-9) << i;
+            const Rgb b = field.radiosityAt(o, texels.face[i],
+                                            rootParamFromWorld(obj, face, texels.point[i])) *
+                          kInvPi;
+            for (int c = 0; c < 3; ++c)
+                EXPECT_EQ(lm.radiance[i * 3 + size_t(c)], float(b[c])) << i << " channel " << c;
+        }
+        EXPECT_GT(sampled, count / 2) << obj.name;
+    }
+    EXPECT_THROW(io::lightmapTexels(room.scene, uint32_t(room.scene.objects.size()), options),
+                 std::out_of_range);
+}
+
 TEST(Lightmap, NoLightLeaksAcrossCharts) {
     Scene scene;
     const uint32_t m = test::addMaterial(scene, "white", {0.5, 0.5, 0.5});

@@ -22,6 +22,9 @@
 
 #include "dirclust/brdf.h"
 #include "dirclust/error.h"
+#include "dirclust/form_factor.h"
+#include "dirclust/io/exr_image.h"
+#include "dirclust/io/lightmap.h"
 #include "dirclust/light.h"
 
 using namespace dirclust;
@@ -593,6 +596,273 @@ TEST(Reference, CommandLine) {
                                          (dir / "bad").string() + " --samples 1");
     EXPECT_EQ(bad.status, 1);
     EXPECT_NE(bad.output.find("--samples = '1' is below 2"), std::string::npos) << bad.output;
+    EXPECT_FALSE(fs::exists(dir / "bad"));
+    fs::remove_all(dir);
+}
+
+// ---------------------------------------------------------------------------------------
+// Reference lightmaps: B at the texels' sample points (io::lightmapTexels).
+
+namespace {
+
+using dirclust::validate::LightmapReferenceOptions;
+using dirclust::validate::LightmapReferenceResult;
+using dirclust::validate::runLightmapReference;
+
+io::LightmapOptions smallLayout(int size) {
+    io::LightmapOptions layout;
+    layout.maxSize = size;
+    layout.texelsPerUnit = 0;
+    layout.padding = 2;
+    return layout;
+}
+
+LightmapReferenceOptions texelSamples(uint64_t samples, int threads = 0) {
+    LightmapReferenceOptions o;
+    o.samplesPerTexel = samples;
+    o.seed = 5;
+    o.threads = threads;
+    return o;
+}
+
+/// Checks every sampled texel of the receiver (object 1) against B(x) = F_x→emitter, the
+/// exact point-to-polygon form factor at the texel's point x, or at `onSurface(x)`, within
+/// 4 standard errors; and the area-weighted mean against `faceMean` (the form factor of
+/// the whole receiver) within 4 standard errors of the mean plus the midpoint rule's
+/// error, which the exact values at the texels give.
+void expectReceiverTexels(const Scene& s, const io::LightmapOptions& layout,
+                          const LightmapReferenceResult& r, double faceMean,
+                          const std::function<Vec3(const Vec3&)>& onSurface) {
+    const Vec3 emitter[4] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}};
+    const io::LightmapTexels texels = io::lightmapTexels(s, 1, layout);
+    ASSERT_EQ(r.lightmaps.size(), 2u);
+    const validate::ReferenceLightmap& lm = r.lightmaps[1];
+    ASSERT_EQ(lm.width, texels.width);
+    ASSERT_EQ(lm.height, texels.height);
+    EXPECT_EQ(lm.area, texels.area);
+    double sum = 0, exactSum = 0, variance = 0, area = 0;
+    size_t sampled = 0;
+    for (size_t i = 0; i < texels.face.size(); ++i) {
+        if (texels.face[i] == io::LightmapTexels::kNoFace) {
+            EXPECT_EQ(lm.radiance[3 * i], 0.0f) << i;
+            continue;
+        }
+        ++sampled;
+        const double exact =
+            pointToPolygonFormFactor(onSurface(texels.point[i]), {0, 0, -1}, emitter, 4);
+        for (int c = 0; c < 3; ++c) {
+            const double b = kPi * lm.radiance[3 * i + size_t(c)];
+            const double se = kPi * lm.stdError[3 * i + size_t(c)];
+            EXPECT_GT(se, 0) << i;
+            EXPECT_LT(se, 0.02 * exact) << i;
+            EXPECT_NEAR(b, exact, 4 * se) << "texel " << i << " channel " << c;
+        }
+        const double w = texels.area[i];
+        sum += w * kPi * lm.radiance[3 * i];
+        exactSum += w * exact;
+        variance += w * w * std::pow(kPi * lm.stdError[3 * i], 2);
+        area += w;
+    }
+    EXPECT_EQ(sampled, lm.texels);
+    EXPECT_GT(sampled, 100u);
+    EXPECT_NEAR(area, 1.0, 1e-5);  // the texels cover the receiver exactly
+    const double se = std::sqrt(variance) / area;
+    EXPECT_NEAR(sum / area, exactSum / area, 4 * se);
+    EXPECT_NEAR(sum / area, faceMean, 4 * se + std::abs(exactSum / area - faceMean));
+    EXPECT_LT(std::abs(exactSum / area - faceMean), 0.01 * faceMean);  // the midpoint rule
+}
+
+}  // namespace
+
+// Unit-square emitter (Be = 1, ρ = 0) over a parallel unit square at distance 1 with ρ = 1:
+// B(x) on the receiver is the point form factor to the emitter, and its mean is 0.19982.
+TEST(Reference, LightmapTexelsOfParallelSquares) {
+    const Scene s = parallelSquares(1);
+    const io::LightmapOptions layout = smallLayout(16);
+    const LightmapReferenceResult r = runLightmapReference(s, layout, texelSamples(4000));
+    expectReceiverTexels(s, layout, r, parallelRectanglesF(1, 1, 1),
+                         [](const Vec3& x) { return x; });
+    // The emitter's texels: B/π = Le exactly (it reflects nothing), with no spread.
+    const validate::ReferenceLightmap& emitter = r.lightmaps[0];
+    EXPECT_TRUE(emitter.emitter);
+    EXPECT_FALSE(r.lightmaps[1].emitter);
+    for (size_t i = 0; i < emitter.area.size(); ++i)
+        if (emitter.area[i] > 0) {
+            EXPECT_FLOAT_EQ(emitter.radiance[3 * i], float(1 / kPi)) << i;
+            EXPECT_EQ(emitter.stdError[3 * i], 0.0f) << i;
+        }
+    EXPECT_EQ(r.texels, r.lightmaps[0].texels + r.lightmaps[1].texels);
+    EXPECT_GT(r.noiseRelativeRms, 0);
+    EXPECT_LT(r.noiseRelativeRmsAllButEmitters, 0.01);
+}
+
+// Texels of an object with levels lie on its cage (level 0, here at distance 2); they are
+// traced at the nearest point of the finest level (distance 1), as its faces are.
+TEST(Reference, LightmapTexelsOfExplicitLevelsAreOnTheFinestLevel) {
+    Scene s = parallelSquares(2);
+    Object& receiver = s.objects[1];
+    const uint32_t base = uint32_t(receiver.positions.size());
+    for (int j = 0; j <= 2; ++j)
+        for (int i = 0; i <= 2; ++i) receiver.positions.push_back({0.5 * j, 0.5 * i, 1});
+    FaceLevel level;
+    for (uint32_t j = 0; j < 2; ++j)
+        for (uint32_t i = 0; i < 2; ++i) {
+            Face f;
+            const uint32_t k = base + j * 3 + i;
+            f.v = {k, k + 1, k + 4, k + 3};
+            f.count = 4;
+            level.faces.push_back(f);
+            level.parent.push_back(0);
+        }
+    receiver.levels.push_back(level);
+    const io::LightmapOptions layout = smallLayout(16);
+    const LightmapReferenceResult r = runLightmapReference(s, layout, texelSamples(4000));
+    EXPECT_TRUE(r.lightmaps[1].finestLevel);
+    expectReceiverTexels(s, layout, r, parallelRectanglesF(1, 1, 1),
+                         [](const Vec3& x) { return Vec3{x.x, x.y, 1}; });
+}
+
+TEST(Reference, LightmapsAreDeterministicAcrossThreadCounts) {
+    const Scene s = parallelSquares(0.5);
+    const io::LightmapOptions layout = smallLayout(16);
+    const LightmapReferenceResult one = runLightmapReference(s, layout, texelSamples(64, 1));
+    const LightmapReferenceResult two = runLightmapReference(s, layout, texelSamples(64, 2));
+    ASSERT_EQ(one.lightmaps.size(), two.lightmaps.size());
+    for (size_t k = 0; k < one.lightmaps.size(); ++k) {
+        EXPECT_EQ(one.lightmaps[k].radiance, two.lightmaps[k].radiance) << k;
+        EXPECT_EQ(one.lightmaps[k].stdError, two.lightmaps[k].stdError) << k;
+    }
+    LightmapReferenceOptions other = texelSamples(64);
+    other.seed = 6;
+    EXPECT_NE(runLightmapReference(s, layout, other).lightmaps[1].radiance,
+              one.lightmaps[1].radiance);
+}
+
+TEST(Reference, LightmapsRejectBadOptions) {
+    const Scene s = parallelSquares(1);
+    expectError([&] { runLightmapReference(s, smallLayout(16), texelSamples(1)); },
+                "samples per texel = 1 is below 2");
+    expectError([&] { runLightmapReference(s, smallLayout(4), texelSamples(8)); },
+                "lightmap_size = 4 is outside 8..16384");
+    EXPECT_THROW(runLightmapReference(s, smallLayout(16), texelSamples(8),
+                                      [](const std::string&, double) { return false; }),
+                 Cancelled);
+}
+
+// `dirclust reference SOLVE_DIR --lightmaps` end to end: on a solve of the parallel squares,
+// byte-identical when run twice, and compared by `dirclust compare` with two references.
+TEST(Reference, LightmapCommandLine) {
+    namespace fs = std::filesystem;
+    const fs::path dir =
+        fs::temp_directory_path() / ("dirclust_reference_lightmaps_" + std::to_string(::getpid()));
+    fs::remove_all(dir);
+    fs::create_directories(dir / "empty");
+    std::ofstream(dir / "scene.json") << R"({
+  "format": "dirclust-scene/1",
+  "materials": {"lamp": {"reflectance": [0, 0, 0], "emission": [0.3183098861837907, 0.3183098861837907, 0.3183098861837907]},
+                "white": {"reflectance": [1, 1, 1]}},
+  "objects": [
+    {"name": "emitter", "material": "lamp", "quad": [[0,0,0],[1,0,0],[1,1,0],[0,1,0]]},
+    {"name": "receiver", "material": "white", "quad": [[0,0,1],[0,1,1],[1,1,1],[1,0,1]]}
+  ]
+})";
+    const std::string solve = (dir / "solve").string();
+    const CommandResult solved =
+        runCommand("-q solve " + (dir / "scene.json").string() + " --out " + solve +
+                   " --lightmap-size 32 --final-gather off");
+    ASSERT_EQ(solved.status, 0) << solved.output;
+
+    // The solve's report.json records its layout, which the reference follows; a layout
+    // given that does not give the solve's lightmaps is caught and told.
+    const CommandResult mismatch = runCommand("-q reference " + solve + " --lightmaps --lightmap-size 64 --out " +
+                                              (dir / "never").string());
+    EXPECT_EQ(mismatch.status, 1);
+    EXPECT_NE(mismatch.output.find("lightmaps/emitter.exr is 32x32"), std::string::npos)
+        << mismatch.output;
+    EXPECT_NE(mismatch.output.find("--lightmap-size"), std::string::npos) << mismatch.output;
+    EXPECT_FALSE(fs::exists(dir / "never"));
+
+    const std::string common = " --lightmaps --lightmap-size 32 --samples-per-texel 64";
+    for (const char* run : {"ref1", "ref1again"}) {
+        const CommandResult r = runCommand("-q reference " + solve + common + " --seed 1 --out " +
+                                           (dir / run).string());
+        ASSERT_EQ(r.status, 0) << r.output;
+        EXPECT_EQ(r.output, "");
+    }
+    const CommandResult second = runCommand("-q reference " + solve + common + " --seed 2 --out " +
+                                            (dir / "ref2").string());
+    ASSERT_EQ(second.status, 0) << second.output;
+    for (const char* name : {"emitter.exr", "receiver.exr"})
+        EXPECT_EQ(readText(dir / "ref1/lightmaps" / name),
+                  readText(dir / "ref1again/lightmaps" / name))
+            << name;
+    EXPECT_NE(readText(dir / "ref1/lightmaps/receiver.exr"),
+              readText(dir / "ref2/lightmaps/receiver.exr"));
+
+    const nlohmann::json report = nlohmann::json::parse(readText(dir / "ref1/report.json"));
+    EXPECT_EQ(report["method"], "reference-lightmaps");
+    EXPECT_EQ(report["samples_per_texel"], 64);
+    EXPECT_EQ(report["seed"], 1);
+    EXPECT_TRUE(report["timing_s"]["total"].is_number());
+    EXPECT_EQ(report["lightmaps"]["lightmap_size"], 32);
+    EXPECT_EQ(report["lightmaps"]["layout_from"], "command line");
+    ASSERT_EQ(report["objects"].size(), 2u);
+    EXPECT_EQ(report["objects"][0]["emitter"], true);
+    EXPECT_EQ(report["objects"][1]["file"], "lightmaps/receiver.exr");
+    const fs::path receiver = dir / "ref1/lightmaps/receiver.exr";
+    const std::vector<float> area = io::readExrChannel(receiver, "area");
+    double total = 0;
+    for (float a : area) total += a;
+    EXPECT_NEAR(total, 1.0, 1e-5);
+    const io::ExrRgbImage solvedMap = io::readExrRgb(dir / "solve/lightmaps/receiver.exr");
+    EXPECT_EQ(io::readExrRgb(receiver).width, solvedMap.width);
+
+    const CommandResult compared = runCommand("compare " + solve + " " + (dir / "ref1").string() +
+                                              " --reference2 " + (dir / "ref2").string());
+    ASSERT_EQ(compared.status, 0) << compared.output;
+    const nlohmann::json doc = nlohmann::json::parse(compared.output);
+    EXPECT_EQ(doc["faces"], 0);
+    const nlohmann::json& lightmaps = doc["lightmaps"];
+    EXPECT_EQ(lightmaps["texels"].get<size_t>(), report["texels"].get<size_t>());
+    for (const char* key : {"rel_rms", "rel_rms_measured", "reference_noise_rel_rms",
+                            "rel_rms_noise_removed"})
+        EXPECT_TRUE(lightmaps[key].is_number()) << key << " in " << compared.output;
+    EXPECT_TRUE(lightmaps["all_but_emitters"]["rel_rms_noise_removed"].is_number());
+    // Each reference's own noise is √2 times the mean's, which compare measures; the two
+    // estimates agree to a few percent over ~800 texels.
+    const double ownNoise = report["noise_rel_rms_all_but_emitters"].get<double>();
+    EXPECT_NEAR(
+        lightmaps["all_but_emitters"]["reference_noise_rel_rms"].get<double>() * std::sqrt(2.0),
+        ownNoise, 0.15 * ownNoise);
+
+    // Bad inputs name the path, exit 1.
+    const std::string scene = (dir / "scene.json").string();
+    const CommandResult file =
+        runCommand("reference " + scene + " --lightmaps --out " + (dir / "bad").string());
+    EXPECT_EQ(file.status, 1);
+    EXPECT_NE(file.output.find(scene + ": not a directory"), std::string::npos) << file.output;
+    const CommandResult empty = runCommand("reference " + (dir / "empty").string() +
+                                           " --lightmaps --out " + (dir / "bad").string());
+    EXPECT_EQ(empty.status, 1);
+    EXPECT_NE(empty.output.find((dir / "empty" / "report.json").string() + ": cannot open"),
+              std::string::npos)
+        << empty.output;
+    const CommandResult missing = runCommand("reference " + (dir / "nowhere").string() +
+                                             " --lightmaps --out " + (dir / "bad").string());
+    EXPECT_EQ(missing.status, 1);
+    EXPECT_NE(missing.output.find((dir / "nowhere").string() + ": no such directory"),
+              std::string::npos)
+        << missing.output;
+    const CommandResult mixed =
+        runCommand("reference " + solve + " --lightmaps --image --out " + (dir / "bad").string());
+    EXPECT_EQ(mixed.status, 1);
+    EXPECT_NE(mixed.output.find("--lightmaps does not take --image"), std::string::npos)
+        << mixed.output;
+    const CommandResult alone = runCommand("reference " + scene + " --samples-per-texel 8 --out " +
+                                           (dir / "bad").string());
+    EXPECT_EQ(alone.status, 1);
+    EXPECT_NE(alone.output.find("--samples-per-texel needs --lightmaps"), std::string::npos)
+        << alone.output;
     EXPECT_FALSE(fs::exists(dir / "bad"));
     fs::remove_all(dir);
 }

@@ -54,6 +54,7 @@ private:
 
 constexpr uint64_t kDomainPolygon = 1;
 constexpr uint64_t kDomainPixel = 2;
+constexpr uint64_t kDomainTexel = 3;
 
 // ---------------------------------------------------------------------------------------
 // Geometry: every face as triangles (quads split v0v1v2 + v0v2v3, as faceArea does), in
@@ -84,6 +85,9 @@ struct Geometry {
     std::vector<std::vector<uint32_t>> polygonTriangles;
     std::vector<std::vector<double>> polygonCdf;
     std::vector<double> polygonArea;
+    // Per object, per face of surfaceFaces(object) (and one past the last): the first of its
+    // triangles, which are contiguous in `triangles` (zero-area halves are left out).
+    std::vector<std::vector<uint32_t>> faceTriangleBegin;
 };
 
 Vec3 pointOn(const Triangle& t, double u1, double u2) {
@@ -232,12 +236,14 @@ Geometry buildGeometry(const Scene& scene) {
 
     std::vector<double> emitterWeight;
     size_t polygonBase = 0;
+    g.faceTriangleBegin.resize(scene.objects.size());
     for (size_t o = 0; o < scene.objects.size(); ++o) {
         const Object& object = scene.objects[o];
         DC_CHECK_LT(object.material, scene.materials.size());
         const Material& material = scene.materials[object.material];
         const std::vector<Face>& faces = surfaceFaces(object);
         for (size_t f = 0; f < faces.size(); ++f) {
+            g.faceTriangleBegin[o].push_back(uint32_t(g.triangles.size()));
             const Face& face = faces[f];
             const uint32_t polygon = inputPolygon(object, f);
             DC_CHECK_LT(polygon, object.polygonCount);
@@ -270,6 +276,7 @@ Geometry buildGeometry(const Scene& scene) {
                 g.triangles.push_back(t);
             }
         }
+        g.faceTriangleBegin[o].push_back(uint32_t(g.triangles.size()));
         polygonBase += object.polygonCount;
     }
     for (size_t p = 0; p < flatPolygons; ++p)
@@ -443,21 +450,49 @@ struct Moments {
     }
 };
 
-/// One sample of the exitance of flattened polygon `flat` (see the header for what B is).
-/// For a glossy surface M(x) = ∫ L_o(x, ω) cos θ dω: drawing ω with pdf cos θ/π makes
-/// π·L_o(x, ω) an unbiased estimate of M(x), and L_o = Le + L_r is itself estimated by the
-/// path tracer with the BRDF at x evaluated for that ω. For a diffuse surface L_r does not
-/// depend on ω and this is π·Le + ρ·E(x).
-Rgb exitanceSample(const Tracer& tracer, size_t flat, Rng& rng) {
-    const Geometry& g = tracer.geometry();
-    const double uTriangle = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
+/// One sample of the exitance M(x) at point x of triangle `index` (centred coordinates; see
+/// the header for what B is). For a glossy surface M(x) = ∫ L_o(x, ω) cos θ dω: drawing ω
+/// with pdf cos θ/π makes π·L_o(x, ω) an unbiased estimate of M(x), and L_o = Le + L_r is
+/// itself estimated by the path tracer with the BRDF at x evaluated for that ω. For a
+/// diffuse surface L_r does not depend on ω and this is π·Le + ρ·E(x). A two-sided surface
+/// picks either side with probability 1/2, so the estimate is the mean of its sides'.
+Rgb exitanceAtPoint(const Tracer& tracer, uint32_t index, const Vec3& x, Rng& rng) {
+    const Triangle& t = tracer.geometry().triangles[index];
     const double uSide = rng.uniform(), v1 = rng.uniform(), v2 = rng.uniform();
-    const uint32_t index = g.polygonTriangles[flat][pickFromCdf(g.polygonCdf[flat], uTriangle)];
-    const Triangle& t = g.triangles[index];
-    const Vec3 x = pointOn(t, u1, u2);
     const Vec3 side = tracer.material(t).twoSided && uSide < 0.5 ? -t.normal : t.normal;
     const Vec3 wo = sampleCosineHemisphere(side, v1, v2);
     return (tracer.emitted(t, wo) + tracer.reflectedRadiance(index, x, wo, rng)) * kPi;
+}
+
+/// One sample of the exitance of flattened polygon `flat`: a point uniform by area.
+Rgb exitanceSample(const Tracer& tracer, size_t flat, Rng& rng) {
+    const Geometry& g = tracer.geometry();
+    const double uTriangle = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
+    const uint32_t index = g.polygonTriangles[flat][pickFromCdf(g.polygonCdf[flat], uTriangle)];
+    return exitanceAtPoint(tracer, index, pointOn(g.triangles[index], u1, u2), rng);
+}
+
+/// The point of triangle `t` nearest to `p` (both in the same coordinates): the interior
+/// projection when it falls inside, else the nearest point of the nearest edge or corner
+/// (regions of the triangle's Voronoi diagram, tested corner, edge, interior).
+Vec3 closestPointOnTriangle(const Triangle& t, const Vec3& p) {
+    const Vec3 a = t.p0, b = t.p0 + t.e1, c = t.p0 + t.e2;
+    const Vec3 ab = t.e1, ac = t.e2;
+    const double d1 = dot(ab, p - a), d2 = dot(ac, p - a);
+    if (d1 <= 0 && d2 <= 0) return a;
+    const double d3 = dot(ab, p - b), d4 = dot(ac, p - b);
+    if (d3 >= 0 && d4 <= d3) return b;
+    const double vc = d1 * d4 - d3 * d2;
+    if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + ab * (d1 / (d1 - d3));
+    const double d5 = dot(ab, p - c), d6 = dot(ac, p - c);
+    if (d6 >= 0 && d5 <= d6) return c;
+    const double vb = d5 * d2 - d1 * d6;
+    if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + ac * (d2 / (d2 - d6));
+    const double va = d3 * d6 - d5 * d4;
+    if (va <= 0 && d4 - d3 >= 0 && d5 - d6 >= 0)
+        return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
+    const double inv = 1 / (va + vb + vc);
+    return a + ab * (vb * inv) + ac * (vc * inv);
 }
 
 struct CameraFrame {
@@ -718,6 +753,143 @@ ReferenceResult runReference(const Scene& scene, const ReferenceOptions& options
             for (int c = 0; c < 3; ++c)
                 result.image[3 * i + size_t(c)] = float(sums[i][c] / sppDone);
     });
+    return result;
+}
+
+LightmapReferenceResult runLightmapReference(const Scene& scene,
+                                             const io::LightmapOptions& lightmaps,
+                                             const LightmapReferenceOptions& options,
+                                             const ProgressCallback& progress) {
+    if (options.samplesPerTexel < 2)
+        throw Error("reference: samples per texel = " + std::to_string(options.samplesPerTexel) +
+                    " is below 2 (a standard error needs two samples)");
+    if (options.threads < 0)
+        throw Error("reference: threads = " + std::to_string(options.threads) + " is negative");
+    lightmaps.validate();
+    validateLights(scene);
+    const Geometry geometry = buildGeometry(scene);
+    auto report = [&](double fraction) {
+        if (progress && !progress("reference lightmaps", fraction)) throw Cancelled();
+    };
+
+    // Texel sample points, and the reference triangle each is traced on (centred
+    // coordinates): the triangle of the sampled face nearest to the point (the point lies
+    // on one of them, up to rounding), or for an object with levels the nearest of the
+    // finest-level triangles below the sampled root face.
+    struct Task {
+        uint32_t lightmap = 0;
+        uint32_t texel = 0;
+        uint32_t triangle = 0;
+        Vec3 point;
+    };
+    LightmapReferenceResult result;
+    std::vector<Task> tasks;
+    for (uint32_t o = 0; o < scene.objects.size(); ++o) {
+        const Object& object = scene.objects[o];
+        if (object.faces.empty()) continue;
+        const io::LightmapTexels texels = io::lightmapTexels(scene, o, lightmaps);
+        ReferenceLightmap lm;
+        lm.object = o;
+        lm.width = texels.width;
+        lm.height = texels.height;
+        const size_t count = size_t(texels.width) * size_t(texels.height);
+        lm.radiance.assign(count * 3, 0.0f);
+        lm.stdError.assign(count * 3, 0.0f);
+        lm.area = texels.area;
+        lm.finestLevel = !object.levels.empty();
+        lm.emitter = scene.materials.at(object.material).isEmitter();
+        // Root face -> the surface faces (of surfaceFaces) that refine it.
+        std::vector<std::vector<uint32_t>> surfaceOfRoot(object.faces.size());
+        const std::vector<Face>& surface = surfaceFaces(object);
+        for (uint32_t f = 0; f < surface.size(); ++f) {
+            uint32_t root = f;
+            for (size_t level = object.levels.size(); level-- > 0;)
+                root = object.levels[level].parent[root];
+            surfaceOfRoot.at(root).push_back(f);
+        }
+        const std::vector<uint32_t>& begin = geometry.faceTriangleBegin[o];
+        for (uint32_t i = 0; i < count; ++i) {
+            const uint32_t face = texels.face[i];
+            if (face == io::LightmapTexels::kNoFace) continue;
+            const Vec3 p = texels.point[i] - geometry.centre;
+            double best = std::numeric_limits<double>::infinity();
+            Task task{uint32_t(result.lightmaps.size()), i, 0, p};
+            for (uint32_t f : surfaceOfRoot[face])
+                for (uint32_t t = begin[f]; t < begin[f + 1]; ++t) {
+                    const Vec3 q = closestPointOnTriangle(geometry.triangles[t], p);
+                    const double d = lengthSquared(q - p);
+                    if (d < best) {
+                        best = d;
+                        task.triangle = t;
+                        task.point = q;
+                    }
+                }
+            if (!(best < std::numeric_limits<double>::infinity())) continue;  // no area
+            tasks.push_back(task);
+            ++lm.texels;
+        }
+        result.texels += lm.texels;
+        result.lightmaps.push_back(std::move(lm));
+    }
+
+    tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
+    arena.execute([&] {
+        const RayScene rays(geometry);
+        const Tracer tracer(scene, geometry, rays, scene.lights);
+        // Every texel's estimate depends on its own stream only, so the texels run in any
+        // order; they go in slices of a sixty-fourth for progress and cancellation.
+        const size_t slice = std::max<size_t>(1, (tasks.size() + 63) / 64);
+        report(0);
+        for (size_t first = 0; first < tasks.size(); first += slice) {
+            const size_t last = std::min(tasks.size(), first + slice);
+            tbb::parallel_for(
+                tbb::blocked_range<size_t>(first, last, 16),
+                [&](const tbb::blocked_range<size_t>& range) {
+                    for (size_t k = range.begin(); k != range.end(); ++k) {
+                        const Task& task = tasks[k];
+                        ReferenceLightmap& lm = result.lightmaps[task.lightmap];
+                        Moments m;
+                        for (uint64_t s = 0; s < options.samplesPerTexel; ++s) {
+                            Rng rng(
+                                streamKey(options.seed, kDomainTexel, lm.object, task.texel, s));
+                            m.add(exitanceAtPoint(tracer, task.triangle, task.point, rng));
+                        }
+                        const double n = double(m.count);
+                        for (int c = 0; c < 3; ++c) {
+                            const size_t at = size_t(task.texel) * 3 + size_t(c);
+                            lm.radiance[at] = float(m.mean[c] * kInvPi);
+                            lm.stdError[at] =
+                                float(std::sqrt(std::max(0.0, m.m2[c]) / (n - 1) / n) * kInvPi);
+                        }
+                    }
+                });
+            report(double(last) / double(tasks.size()));
+        }
+    });
+
+    auto ratio = [](double noise, double signal) {
+        return signal > 0 ? std::sqrt(noise / signal) : 0.0;
+    };
+    double noise = 0, signal = 0, noiseOthers = 0, signalOthers = 0;
+    for (ReferenceLightmap& lm : result.lightmaps) {
+        double n = 0, s = 0;
+        for (size_t i = 0; i < lm.area.size(); ++i)
+            for (int c = 0; c < 3; ++c) {
+                const double b = lm.radiance[3 * i + size_t(c)];
+                const double se = lm.stdError[3 * i + size_t(c)];
+                n += double(lm.area[i]) * se * se;
+                s += double(lm.area[i]) * b * b;
+            }
+        lm.noiseRelativeRms = ratio(n, s);
+        noise += n;
+        signal += s;
+        if (!lm.emitter) {
+            noiseOthers += n;
+            signalOthers += s;
+        }
+    }
+    result.noiseRelativeRms = ratio(noise, signal);
+    result.noiseRelativeRmsAllButEmitters = ratio(noiseOthers, signalOthers);
     return result;
 }
 

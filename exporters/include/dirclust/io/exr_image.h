@@ -3,7 +3,10 @@
 // working space). Row 0 is the top row; pixels are interleaved RGB, row-major.
 #pragma once
 
+#include <array>
 #include <filesystem>
+#include <optional>
+#include <string>
 #include <vector>
 
 namespace dirclust::io {
@@ -26,5 +29,15 @@ void writeExrRgb(const std::filesystem::path& path, int width, int height,
 /// data window. Throws dirclust::Error naming the file when it cannot be read or lacks one
 /// of the channels.
 ExrRgbImage readExrRgb(const std::filesystem::path& path);
+
+/// Reads the channel `name` of an EXR file (any pixel type, converted to float) over its
+/// data window: width·height values, row-major, row 0 at the top (the layout of one channel
+/// of readExrRgb). Returns an empty vector when the file has no such channel. Throws
+/// dirclust::Error naming the file when it cannot be read.
+std::vector<float> readExrChannel(const std::filesystem::path& path, const std::string& name);
+
+/// The chromaticities attribute of an EXR file (rx, ry, gx, gy, bx, by, wx, wy), nullopt when
+/// it has none. Throws dirclust::Error naming the file when it cannot be read.
+std::optional<std::array<float, 8>> readExrChromaticities(const std::filesystem::path& path);
 
 }  // namespace dirclust::io

@@ -16,6 +16,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "dirclust/io/lightmap.h"
 #include "dirclust/log.h"
 #include "dirclust/scene.h"
 
@@ -83,5 +84,66 @@ struct ReferenceResult {
 /// evaluate; InternalError when the ray-tracing device fails.
 ReferenceResult runReference(const Scene& scene, const ReferenceOptions& options,
                              const ProgressCallback& progress = {});
+
+// ---------------------------------------------------------------------------------------
+// Reference lightmaps: the exitance B at the sample point of every texel of every object's
+// lightmap, the points io::lightmapTexels gives (those the solve's bake evaluates), so that
+// a solve's lightmaps compare texel by texel. Per texel, B = M(x) as above (π·Le + ρ·E(x)
+// for a diffuse surface; the mean of the two sides for a two-sided one), estimated from
+// samplesPerTexel paths at that very point (no jitter over the texel's square).
+//
+// Objects with explicit levels (subdivision surfaces): their lightmap texels lie on the
+// root faces (the cage, off the surface) while the reference traces the finest level, so a
+// texel's point is mapped to the nearest point of the finest-level triangles that refine
+// its root face.
+
+struct LightmapReferenceOptions {
+    /// Paths per texel, >= 2 (a standard error needs two). At 256 the Cornell box's 830 000
+    /// texels take about 3 CPU-minutes and leave 4-9% relative noise per wall (one reference;
+    /// figures in docs/compare.md). Noise falls as 1/sqrt(samples).
+    uint64_t samplesPerTexel = 256;
+    /// Texel t of object o, sample i draws from a stream keyed by (seed, o, t, i).
+    uint64_t seed = 1;
+    /// Worker threads; 0 uses every available core.
+    int threads = 0;
+};
+
+struct ReferenceLightmap {
+    uint32_t object = 0;
+    int width = 0, height = 0;
+    /// B/π (W/(m² sr), the unit of the solve's lightmaps) per texel, interleaved RGB, rows
+    /// top to bottom; 0 for texels no face reaches. Working space, no colour conversion.
+    std::vector<float> radiance;
+    /// Standard error of `radiance` (sample standard deviation / sqrt(N)), same layout.
+    std::vector<float> stdError;
+    /// Surface area inside each texel's square (io::LightmapTexels::area; 0 outside).
+    std::vector<float> area;
+    size_t texels = 0;           ///< texels traced (those with a sample point)
+    bool finestLevel = false;    ///< points were mapped onto the finest level
+    bool emitter = false;        ///< the object's material emits
+    /// This lightmap's own noise, sqrt(Σ area |se|² / Σ area |B|²) over its texels.
+    double noiseRelativeRms = 0;
+};
+
+struct LightmapReferenceResult {
+    /// One per object with faces, in Scene::objects order.
+    std::vector<ReferenceLightmap> lightmaps;
+    size_t texels = 0;  ///< texels traced, all objects
+    /// The reference's own noise: sqrt(Σ area |se|² / Σ area |B|²) over every texel, the
+    /// relative RMS an exact lightmap would show against it on average; and the same over
+    /// the objects that do not emit (emitters' π·Le, exact, outweighs the rest).
+    double noiseRelativeRms = 0;
+    double noiseRelativeRmsAllButEmitters = 0;
+};
+
+/// Runs the lightmap reference with the lightmap layout of `lightmaps` (its texelsPerUnit,
+/// maxSize and padding decide the UVs; nothing else of it is used). Deterministic: results
+/// depend on the seed only, not on threads. `progress` as for runReference, stage
+/// "reference lightmaps". Throws dirclust::Error for invalid options or lightmap layouts
+/// (naming them) and a light the reference cannot evaluate.
+LightmapReferenceResult runLightmapReference(const Scene& scene,
+                                             const io::LightmapOptions& lightmaps,
+                                             const LightmapReferenceOptions& options,
+                                             const ProgressCallback& progress = {});
 
 }  // namespace dirclust::validate
