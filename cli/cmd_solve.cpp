@@ -248,6 +248,10 @@ void runSolve(const SolveArgs& a, const Globals& globals) {
         objects.push_back({{"name", scene.objects[o].name}, {"area", area}, {"radiosity", {b.r, b.g, b.b}}});
     }
     r["objects"] = objects;
+    // The lightmap layout, so that `dirclust reference DIR --lightmaps` traces the same texels.
+    r["lightmaps"] = {{"lightmap_size", eo.lightmaps.maxSize},
+                      {"texels_per_unit", eo.lightmaps.texelsPerUnit},
+                      {"padding", eo.lightmaps.padding}};
     r["outputs"] = exported.files;
     r["timing_s"]["export"] = tExport;
     stage.writeText("report.json", r.dump(2) + "\n");

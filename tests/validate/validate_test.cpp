@@ -433,11 +433,18 @@ TEST(Validate, QuickRunWritesReportCsvAndPlots) {
         EXPECT_TRUE(row["rel_rms"].is_number()) << row;
     }
     EXPECT_EQ(defaults, 1);
-    // The reference resolves the solver's error: its noise is far below the errors measured.
+    // An error is resolved exactly when it is at least 3x the reference's noise (with the
+    // final gather the Cornell box's face error, 0.13%, is below what the quick reference
+    // resolves; the coarse ε rows are above it).
     const double noise = j["reference"]["noise_rel_rms"];
     const auto& def = j["figures"]["solver_default"];
-    EXPECT_LT(3 * noise, def["rel_rms"].get<double>());
-    EXPECT_TRUE(def["resolvable"].get<bool>());
+    EXPECT_EQ(def["resolvable"].get<bool>(), def["rel_rms"].get<double>() >= 3 * noise) << def;
+    int resolved = 0;
+    for (const auto& row : j["sweep"]) {
+        EXPECT_EQ(row["resolvable"].get<bool>(), row["rel_rms"].get<double>() >= 3 * noise) << row;
+        resolved += row["resolvable"].get<bool>() ? 1 : 0;
+    }
+    EXPECT_GT(resolved, 0);
     // The Monte Carlo curve falls with time (16 → 256 samples: about 1/4 the error).
     const auto& curve = j["reference_convergence"];
     ASSERT_GE(curve.size(), 3u);

@@ -182,6 +182,9 @@ struct PovInputs {
     const std::vector<uint8_t>* usable = nullptr;
     const std::vector<float>* referenceImage = nullptr;
     const std::vector<float>* solverImage = nullptr;
+    /// The solver's render of exactly what scene.pov bakes (the smooth field of `solution`,
+    /// no per-pixel gather): the baked render's exporter check; solverImage when null.
+    const std::vector<float>* bakedFieldImage = nullptr;
     double displayScale = 1;
     std::string executable;
 };

@@ -114,7 +114,9 @@ void runPovrayCrossCheck(const PovInputs& in, const std::filesystem::path& dir,
         row.ran = true;
         row.status = "ok";
         row.relativeRmsVsReference = maskedRelativeRms(image.rgb, *in.referenceImage, *in.usable);
-        row.relativeRmsVsSolver = maskedRelativeRms(image.rgb, *in.solverImage, *in.usable);
+        const std::vector<float>& solverImage =
+            row.name == "baked" && in.bakedFieldImage ? *in.bakedFieldImage : *in.solverImage;
+        row.relativeRmsVsSolver = maskedRelativeRms(image.rgb, solverImage, *in.usable);
         row.resolvable = *row.relativeRmsVsReference >= limit;
         row.image = "images/povray_" + row.name + ".png";
         writePng(dir / row.image, in.width, in.height, toneMap(image.rgb, in.displayScale));
