@@ -36,11 +36,11 @@ export LSAN_OPTIONS="suppressions=$PWD/tests/sanitizers/lsan.supp:print_suppress
 
 # The fast subset, about 60 s on 2 cores (the whole suite: about 240 s, 310 tests): the input
 # readers, the bad-input matrix through the CLI, the fuzz regressions, the core math and the
-# small solves (SH, BRDFs, form factors, lights, Solver, refinement, energy), solution files
-# and compare.
+# small solves (SH, BRDFs, form factors, lights, Solver, refinement, energy), the final
+# gather's small closed forms and determinism, solution files and compare.
 # Left to --all: validate (POV-Ray, Chromium), the Monte Carlo reference, stability sweeps,
 # furnaces, determinism and interrupt runs, convert, exporters' renders.
-FAST='^(SceneJson|MeshIo|Subdivision|SubdivisionErrors|UsdReader|UsdReaderErrors|UsdRoundTrip|UsdInScene|FuzzRegression|BadInput|BadInput/BadFlags|Sh|Brdf|FormFactor|Light|FacesCsv|Solver|Seeds/Refinement|EnergyTest|SolutionIo|Compare)\.'
+FAST='^(SceneJson|MeshIo|Subdivision|SubdivisionErrors|UsdReader|UsdReaderErrors|UsdRoundTrip|UsdInScene|FuzzRegression|BadInput|BadInput/BadFlags|Sh|Brdf|FormFactor|Light|FacesCsv|Solver|Seeds/Refinement|EnergyTest|SolutionIo|Compare)\.|^FinalGather\.(PointLight|SquareOccluder|ResultsAre|Options)'
 if [ "${1:-}" = "--all" ]; then
   ctest --test-dir "$BUILD_DIR" --output-on-failure -j"$JOBS"
 else

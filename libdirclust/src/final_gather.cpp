@@ -391,7 +391,7 @@ Rgb FinalGather::hitRadiance(const Level& source, const Vec3& origin, const Vec3
 }
 
 Rgb FinalGather::directIrradiance(const Vec3& p, const Vec3& x, const Vec3& n, uint64_t key, int firstRays,
-                                  int mostRays, uint64_t& rays, PointShadow* shadow) const {
+                                  int mostRays, uint64_t& rays, PointShadow* shadow, uint32_t slot) const {
     Rgb direct;
     // Area emitters: exact unoccluded irradiance (the sum over an emitter's polygons) times a
     // kernel-weighted visible fraction. Each emitter's rays are in proportion to its share of
@@ -425,12 +425,13 @@ Rgb FinalGather::directIrradiance(const Vec3& p, const Vec3& x, const Vec3& n, u
         const int first = std::max(std::min(firstRays, 4), int(std::lround(firstRays * importance)));
         const int most = std::max(first, int(std::lround(mostRays * importance)));
         const Lattice lattice(detail::hashKey(key, k + 1));
+        const uint64_t base = uint64_t(slot) * uint64_t(most);
         double sumW = 0, sumWV = 0;
         int visible = 0, blocked = 0;
         for (int j = 0; j < most; ++j) {
             if (j == first && (visible == 0 || blocked == 0)) break;  // no penumbra seen
             double u1, u2;
-            lattice.point(uint64_t(j), u1, u2);
+            lattice.point(base + uint64_t(j), u1, u2);
             // The polygon by its share of the unoccluded irradiance, u1 re-used inside it.
             const double target = u1 * total;
             const size_t g = size_t(std::upper_bound(cdf, cdf + em.polygons.size(), target) - cdf);
@@ -486,8 +487,9 @@ FinalGather::Sample FinalGather::gatherPoint(const GatherPoint& p, const Level& 
                                              uint32_t slot, bool local, uint64_t& rays, const double* direction) const {
     const SolutionElement& e = m_solution.elements[p.element];
     const Material& m = m_scene.materials[m_scene.objects[e.object].material];
-    // Points that share a key are told apart by their slot: each slot gets a key of its own.
-    if (slot != 0) key = detail::hashKey(key, slot, 0x510);
+    // Points that share a key read consecutive runs of its lattices, one run per slot, so
+    // that their rays together are stratified like one point's (the caller numbers slots so
+    // that a slot does not follow the point's position: see the header).
     Sample out;
     const Rgb emitted = m.emission * kPi;
     out.radiosity = emitted;
@@ -499,7 +501,7 @@ FinalGather::Sample FinalGather::gatherPoint(const GatherPoint& p, const Level& 
     // would always agree with itself and stop there).
     const int first = std::max(std::min(4, samples), int(std::lround(share * samples * 0.25)));
     const int most = std::max(first, int(std::lround(share * samples)));
-    out.direct = directIrradiance(p.position, x, n, key, first, most, rays, &out.shadow);
+    out.direct = directIrradiance(p.position, x, n, key, first, most, rays, &out.shadow, slot);
     // Indirect: cosine-distributed rays reading the source. The near field is what they
     // find within kNear leaf sizes of the receiving leaf: where the leaf's mean stops
     // standing for the point (contacts, corners).
@@ -508,6 +510,7 @@ FinalGather::Sample FinalGather::gatherPoint(const GatherPoint& p, const Level& 
     {
         const int count = std::max(1, int(std::lround(share * samples)));
         const Lattice lattice(detail::hashKey(key, kDomainIndirect));
+        const uint64_t base = uint64_t(slot) * uint64_t(count);
         Rgb sum, sumNear;
         double escaped = 0;
         for (int j = 0; j < count; ++j) {
@@ -516,11 +519,11 @@ FinalGather::Sample FinalGather::gatherPoint(const GatherPoint& p, const Level& 
                 u1 = direction[0];
                 u2 = direction[1];
             } else {
-                lattice.point(uint64_t(j), u1, u2);
+                lattice.point(base + uint64_t(j), u1, u2);
             }
             double t = 0;
             const Rgb l = hitRadiance(source, x, sampleCosineHemisphere(n, u1, u2), local ? nearDistance : INFINITY,
-                                      detail::hashKey(key, uint64_t(j), 0x68), rays, t);
+                                      detail::hashKey(key, base + uint64_t(j), 0x68), rays, t);
             sum += l;
             if (t < nearDistance) sumNear += l;
             else escaped += 1;

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <memory>
+#include <numeric>
 #include <limits>
 #include <string>
 
@@ -127,6 +128,14 @@ Image renderSolution(const Scene& scene, const Solution& solution, const Camera&
         const uint64_t pixelKey = pixelKeyOf(x, y);
         Rgb sum;
         const double share = 1.0 / double(m * m);
+        // The gather's slot of sample s: an odd multiplier and an offset mod m² (m is a power
+        // of two or the product is still a bijection when the multiplier is coprime to m²),
+        // so that which run of the pixel's lattices a sample reads is unrelated to where it is.
+        const uint32_t count = uint32_t(m * m);
+        const uint64_t mixKey = detail::splitmix64(pixelKey ^ (first + 0x51));
+        uint32_t multiplier = uint32_t(mixKey | 1) % count;
+        while (std::gcd(multiplier, count) != 1) multiplier = (multiplier + 1) % count;
+        const uint32_t offset = uint32_t(mixKey >> 32) % count;
         for (int sy = 0; sy < m; ++sy)
             for (int sx = 0; sx < m; ++sx) {
                 const uint64_t h = detail::splitmix64(pixelKey + first + uint64_t(sy * m + sx));
@@ -134,8 +143,8 @@ Image renderSolution(const Scene& scene, const Solution& solution, const Camera&
                 const double jy = (sy + detail::unitFromHash(detail::splitmix64(h))) / m;
                 uint64_t surface = 0;
                 PointShadow shadow;
-                sum += shade(frame.direction(x + jx, y + jy), p.emitter, surface, pixelKey ^ first, share,
-                             uint32_t(sy * m + sx), shadow);
+                const uint32_t slot = uint32_t((uint64_t(sy * m + sx) * multiplier + offset) % count);
+                sum += shade(frame.direction(x + jx, y + jy), p.emitter, surface, pixelKey ^ first, share, slot, shadow);
                 p.penumbra |= shadow.partial;
                 if (surface != ~uint64_t(0)) {
                     if (p.anyShadow && shadow.pointLightsVisible != p.lightsSeen) p.penumbra = true;

@@ -32,9 +32,11 @@
 // budget is `samples` indirect rays and, per emitter, `samples/4` shadow rays scaled by the
 // emitter's share of the unoccluded irradiance (at least 1), raised to `samples` where the
 // first rays disagree (a penumbra). Callers that average several points (a pixel's
-// sub-samples) give each a `share` of the budget and a distinct `slot`, from which the
-// point's numbers get a key of their own (runs of one shared lattice, one per slot, made
-// the leaf means 3% dark: a point's position follows its slot).
+// sub-samples) give each a `share` of the budget and a distinct `slot` under one key: the
+// slots read consecutive runs of the key's lattices, so the points' rays together are
+// stratified as one point's would be. The caller must number slots so that a slot is not a
+// function of the point's position (the renderer permutes them per pixel): runs that follow
+// positions spread over a leaf made its mean 3% dark.
 //
 // Glossy leaves: what the solver had them reflect (diffuse and specular), scaled per channel
 // by gathered over solved irradiance; their outgoing distribution keeps the solver's shape.
@@ -162,7 +164,7 @@ private:
                        bool local, uint64_t& rays, const double* direction = nullptr) const;
     /// At surface point `point`, shadow rays from `origin` (the point moved off the surface).
     Rgb directIrradiance(const Vec3& point, const Vec3& origin, const Vec3& normal, uint64_t key, int firstRays,
-                         int mostRays, uint64_t& rays, PointShadow* shadow = nullptr) const;
+                         int mostRays, uint64_t& rays, PointShadow* shadow = nullptr, uint32_t slot = 0) const;
     Rgb hitRadiance(const Level& source, const Vec3& origin, const Vec3& dir, double tFar, uint64_t key,
                     uint64_t& rays, double& tHit) const;
     void leafMeans(const Level& source, Solution& out, std::vector<Rgb>& direct, std::vector<Rgb>& near,
