@@ -353,19 +353,21 @@ FinalGatherStats FinalGather::stats() const {
     return s;
 }
 
-Rgb FinalGather::hitRadiance(const Level& source, const Vec3& origin, const Vec3& dir, double tFar, uint64_t key,
-                             uint64_t& rays, double& tHit) const {
+Rgb FinalGather::hitRadiance(const Level& source, const Vec3& origin, const Vec3& dir, double shadeBefore,
+                             uint64_t key, uint64_t& rays, double& tHit, bool& backFace) const {
     detail::SurfaceHit hit;
     tHit = INFINITY;
-    if (!m_rays->intersect(origin, dir, 0, tFar, hit)) return {};
+    backFace = false;
+    if (!m_rays->intersect(origin, dir, 0, INFINITY, hit)) return {};
     tHit = hit.t;
-    const Vec3 y = origin + dir * hit.t;
     const uint32_t element = hit.element;
     const Vec3 normal = m_solution.elements[element].normal;
     const Material& m = m_scene.materials[m_scene.objects[hit.object].material];
     const Vec3 toViewer = -dir;
     const bool front = dot(normal, toViewer) > 0;
-    if (!front && !m.twoSided) return {};
+    backFace = !front && !m.twoSided;
+    if (backFace || !(hit.t < shadeBefore)) return {};
+    const Vec3 y = origin + dir * hit.t;
     const SolutionElement& raw = m_solution.elements[element];
     if (raw.glossy >= 0) {
         const Rgb b = source.field->radiosityAtElement(element, source.field->field().localFromWorld(element, y));
@@ -522,11 +524,15 @@ FinalGather::Sample FinalGather::gatherPoint(const GatherPoint& p, const Level& 
                 lattice.point(base + uint64_t(j), u1, u2);
             }
             double t = 0;
+            bool backFace = false;
             const Rgb l = hitRadiance(source, x, sampleCosineHemisphere(n, u1, u2), local ? nearDistance : INFINITY,
-                                      detail::hashKey(key, base + uint64_t(j), 0x68), rays, t);
+                                      detail::hashKey(key, base + uint64_t(j), 0x68), rays, t, backFace);
             sum += l;
+            // Open: the ray leaves the near field toward a front side, or out of the scene.
+            // One that lands on a back side (the inside of a closed object, a one-sided wall
+            // seen from behind) sees nothing, near or far.
             if (t < nearDistance) sumNear += l;
-            else escaped += 1;
+            else if (!backFace) escaped += 1;
         }
         rays += uint64_t(count);
         out.near = sumNear * (kPi / count);

@@ -165,8 +165,10 @@ private:
     /// At surface point `point`, shadow rays from `origin` (the point moved off the surface).
     Rgb directIrradiance(const Vec3& point, const Vec3& origin, const Vec3& normal, uint64_t key, int firstRays,
                          int mostRays, uint64_t& rays, PointShadow* shadow = nullptr, uint32_t slot = 0) const;
-    Rgb hitRadiance(const Level& source, const Vec3& origin, const Vec3& dir, double tFar, uint64_t key,
-                    uint64_t& rays, double& tHit) const;
+    /// Radiance the ray finds if it lands before `shadeBefore`; `tHit` where it lands
+    /// (infinity: nowhere), `backFace` whether on the back of a one-sided surface.
+    Rgb hitRadiance(const Level& source, const Vec3& origin, const Vec3& dir, double shadeBefore, uint64_t key,
+                    uint64_t& rays, double& tHit, bool& backFace) const;
     void leafMeans(const Level& source, Solution& out, std::vector<Rgb>& direct, std::vector<Rgb>& near,
                    std::vector<double>& escape, const std::function<bool(double)>& progress, double progressFrom,
                    double progressTo);
