@@ -484,7 +484,7 @@ LightmapTexels lightmapTexels(const Scene& scene, uint32_t object, const Lightma
 
 Lightmap bakeLightmap(const Scene& scene, const RadiosityField& field,
                       const ElementField* sh1Field, uint32_t object,
-                      const LightmapOptions& options, const FinalGather* gather) {
+                      const LightmapOptions& options, const FinalGather* gather, double gatherTexels) {
     const Object& obj = scene.objects.at(object);
     LightmapTexels texels = lightmapTexels(scene, object, options);
     Lightmap lm;
@@ -497,6 +497,16 @@ Lightmap bakeLightmap(const Scene& scene, const RadiosityField& field,
     lm.texelArea = std::move(texels.area);
     lm.state = std::move(texels.state);
     lm.uvs = std::move(texels.uvs);
+    // Each texel's share of a full gather's budget: all of it unless the object has more
+    // texels than gatherTexels, then in proportion, down to kLeastShare (a few shadow rays
+    // and one indirect ray: such texels are far smaller than the leaves whose light they show).
+    double share = 1;
+    if (gather && gatherTexels > 0) {
+        size_t sampled = 0;
+        for (uint32_t f : texels.face) sampled += f != LightmapTexels::kNoFace ? 1 : 0;
+        constexpr double kLeastShare = 1.0 / 64;
+        if (double(sampled) > gatherTexels) share = std::max(kLeastShare, gatherTexels / double(sampled));
+    }
 
     tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rows) {
         for (int y = rows.begin(); y < rows.end(); ++y)
@@ -510,7 +520,7 @@ Lightmap bakeLightmap(const Scene& scene, const RadiosityField& field,
                 if (!field.field().locate(object, face, param, loc)) continue;
                 const Rgb b =
                     (gather ? gather->radiosity(GatherPoint{loc.element, loc.local, point},
-                                                gather->pointKey(FinalGather::kTexels, object, i))
+                                                gather->pointKey(FinalGather::kTexels, object, i), share)
                             : field.radiosityAtElement(loc.element, loc.local)) *
                     kInvPi;
                 lm.radiance[i * 3 + 0] = float(b.r);
@@ -660,13 +670,28 @@ std::vector<std::string> writeLightmaps(const OutputStage& stage, const Scene& s
             }
         });
     };
+    // The final gather's budget: full gathers for about kGatherTexels texels in the scene,
+    // shared by the objects in proportion to their area (a scene of many small objects, each
+    // with a lightmap of lightmap_size², would otherwise gather ~70 rays for each of tens of
+    // millions of texels).
+    constexpr double kGatherTexels = 4e6;
+    std::vector<double> objectArea(scene.objects.size(), 0);
+    double totalArea = 0;
+    if (gather)
+        for (uint32_t o = 0; o < scene.objects.size(); ++o) {
+            for (const Face& f : scene.objects[o].faces) objectArea[o] += faceArea(scene.objects[o], f);
+            totalArea += objectArea[o];
+        }
     // Twice the worker threads: enough to keep them busy, few lightmaps in memory at once.
     const size_t kBatch = 2 * size_t(std::max(1, tbb::this_task_arena::max_concurrency()));
     std::vector<Lightmap> baked(std::min(kBatch, objects.size()));
     for (size_t begin = 0; begin < objects.size() && firstError.load() == objects.size(); begin += kBatch) {
         const size_t end = std::min(objects.size(), begin + kBatch);
         const auto t0 = std::chrono::steady_clock::now();
-        forEach(begin, end, [&](size_t k) { baked[k - begin] = bakeLightmap(scene, field, sh, objects[k], options, gather); });
+        forEach(begin, end, [&](size_t k) {
+            const double texelBudget = totalArea > 0 ? kGatherTexels * objectArea[objects[k]] / totalArea : 0;
+            baked[k - begin] = bakeLightmap(scene, field, sh, objects[k], options, gather, texelBudget);
+        });
         const auto t1 = std::chrono::steady_clock::now();
         forEach(begin, end, [&](size_t k) {
             perObject[k] = writeObjectLightmap(stage, baked[k - begin], sh != nullptr, color, stems[objects[k]], options);

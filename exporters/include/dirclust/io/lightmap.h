@@ -123,10 +123,13 @@ ElementField makeIncidentSh1Field(const Scene& scene, const Solution& solution,
 /// Bakes object `object`; `sh1Field` (from makeIncidentSh1Field) fills Lightmap::sh1 when
 /// not null. With `gather`, each texel is the final gather at its sample point (keyed by
 /// object and texel, so deterministic), and `field` must be gather->field(); without it the
-/// texel reads `field`. Throws dirclust::Error for bad options or UVs. Uses TBB over rows.
+/// texel reads `field`. `gatherTexels` > 0: texels beyond that many get a proportionally
+/// smaller share of the gather's budget each (at least 1/64). Throws dirclust::Error for
+/// bad options or UVs. Uses TBB over rows.
 Lightmap bakeLightmap(const Scene& scene, const RadiosityField& field,
                       const ElementField* sh1Field, uint32_t object,
-                      const LightmapOptions& options, const FinalGather* gather = nullptr);
+                      const LightmapOptions& options, const FinalGather* gather = nullptr,
+                      double gatherTexels = 0);
 
 /// The colour conversion of lightmaps: an OCIO processor from the working space to the
 /// output space, and the display transform for previews.
