@@ -77,11 +77,9 @@ constexpr double kNear = 2.0;
 // The indirect field's components: indirect irradiance (RGB), its far part (RGB), and the
 // cosine-weighted fraction of directions that leave the near field.
 constexpr int kIndirectComponents = 7;
-// Below this open fraction a leaf's far light is negligible and its ratio meaningless; the
-// ratio is bounded so that a point more open than its leaf's mean cannot take more than
-// kMostOpenRatio times the leaf's far light.
+// Below this open fraction a leaf's far light is negligible and its light per open
+// direction meaningless (taken as 0).
 constexpr double kLeastOpen = 1e-3;
-constexpr double kMostOpenRatio = 4.0;
 
 Vec3 pointOnTriangle(const Vec3& a, const Vec3& b, const Vec3& c, double u1, double u2) {
     const double su = std::sqrt(u1);
@@ -209,7 +207,10 @@ FinalGather::FinalGather(const Scene& scene, const Solution& solution, const Fin
             for (int c = 0; c < 3; ++c) {
                 const double total = std::max(0.0, out.elements[i].irradiance[c] - direct[i][c]);
                 v[c] = total;
-                v[3 + c] = std::max(0.0, total - near[i][c]);
+                // Far light per unit of open directions: smooth across the edge of what hides it
+                // (a lamp hung under the ceiling, a block on the floor), where the far light
+                // itself and the open fraction both change abruptly.
+                v[3 + c] = escape[i] > kLeastOpen ? std::max(0.0, total - near[i][c]) / escape[i] : 0.0;
             }
             v[6] = escape[i];
         }
@@ -540,14 +541,13 @@ FinalGather::Sample FinalGather::gatherPoint(const GatherPoint& p, const Level& 
         if (!local) {
             indirect = sum * (kPi / count);
         } else {
-            // Far light from the source's smooth field of it (element resolution, no noise),
-            // through the directions this point's near field leaves open, relative to the
-            // leaf's mean of those (what nearby surfaces hide of the far light: contacts,
-            // corners); near light from this point's own rays.
+            // Far light: the source's smooth field of far light per open direction (element
+            // resolution, no noise) times the directions this point's near field leaves open
+            // (what nearby surfaces hide of the far light: contacts, corners); near light
+            // from this point's own rays.
             double field[kIndirectComponents];
             source.indirect->evaluate(p.element, p.local, field);
-            const double open = field[6] > kLeastOpen ? std::min(out.escape / field[6], kMostOpenRatio) : 0.0;
-            indirect = Rgb(field[3], field[4], field[5]) * open + out.near;
+            indirect = Rgb(field[3], field[4], field[5]) * out.escape + out.near;
         }
     }
     out.irradiance = out.direct + indirect;

@@ -142,7 +142,7 @@ public:
         const Solution* solution = nullptr;
         const RadiosityField* field = nullptr;
         /// Per leaf 7 values: indirect irradiance (RGB), its part from beyond the near distance
-        /// (RGB), and the fraction of directions that reach beyond it.
+        /// per unit of the fraction of directions open beyond it (RGB), and that fraction.
         const ElementField* indirect = nullptr;
         const std::vector<Rgb>* leafIndirect = nullptr;  ///< per leaf: its mean indirect irradiance
     };
