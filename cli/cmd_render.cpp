@@ -93,6 +93,8 @@ void run(const RenderArgs& args, const Globals& globals) {
     if (!fs::exists(input)) throw Error(args.input + ": no such file or directory");
     if ((args.width > 0) != (args.height > 0))
         throw Error("dirclust render: give both --width and --height, or neither");
+    if (!args.finalGather.empty() && args.finalGather != "on" && args.finalGather != "off")
+        throw Error("--final-gather = \"" + args.finalGather + "\" is not one of on, off");
     Scene scene;
     Solution solution;
     GatherSettings gs;
@@ -116,11 +118,7 @@ void run(const RenderArgs& args, const Globals& globals) {
         solution = solver.solution();
         gs.seed = opt.seed;
     }
-    if (!args.finalGather.empty()) {
-        if (args.finalGather != "on" && args.finalGather != "off")
-            throw Error("--final-gather = \"" + args.finalGather + "\" is not one of on, off");
-        gs.enabled = args.finalGather == "on";
-    }
+    if (!args.finalGather.empty()) gs.enabled = args.finalGather == "on";
     if (args.gatherSamples > 0) gs.samples = args.gatherSamples;
     if (!args.cameraFrom.empty()) {
         // Another view of the same solution: the camera of another scene file.

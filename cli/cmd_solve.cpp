@@ -69,6 +69,8 @@ uint64_t defaultMaxMemory() {
 
 void runSolve(const SolveArgs& a, const Globals& globals) {
     const auto t0 = std::chrono::steady_clock::now();
+    if (a.finalGather != "on" && a.finalGather != "off")
+        throw Error("--final-gather = \"" + a.finalGather + "\" is not one of on, off");
     io::OutputStage stage(a.out);  // an unwritable output is reported before any work
     Scene scene = io::loadScene(a.scene);
     for (const std::string& w : scene.warnings) log(LogLevel::Warning, w);
@@ -143,8 +145,6 @@ void runSolve(const SolveArgs& a, const Globals& globals) {
         gather = std::make_unique<FinalGather>(scene, solution, fo, [&](double f) {
             return !progress || progress("final gather (faces)", f);
         });
-    } else if (a.finalGather != "off") {
-        throw Error("--final-gather = \"" + a.finalGather + "\" is not one of on, off");
     }
     if (interrupted()) throw Cancelled();
     const Solution& shown = gather ? gather->gathered() : solution;
@@ -188,6 +188,7 @@ void runSolve(const SolveArgs& a, const Globals& globals) {
                              {"rays", gs.rays},
                              {"leaf_points", gs.leafPoints},
                              {"leaf_rays", gs.leafRays},
+                             {"leaf_seconds", gs.leafSeconds},
                              {"rays_per_point", points > 0 ? rays / points : 0.0},
                              {"seconds_per_million_points", points > 0 ? tGather / points * 1e6 : 0.0}};
     } else {

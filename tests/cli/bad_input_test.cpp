@@ -264,6 +264,8 @@ INSTANTIATE_TEST_SUITE_P(
                       BadFlag{"EpsilonNotANumber", {"--epsilon", "abc"}, {"--epsilon", "abc"}},
                       BadFlag{"ClusteringUnknown", {"--clustering", "foo"}, {"--clustering", "\"foo\""}},
                       BadFlag{"RaysZero", {"--rays", "0"}, {"--rays", "0"}},
+                      BadFlag{"FinalGatherUnknown", {"--final-gather", "maybe"}, {"--final-gather", "\"maybe\""}},
+                      BadFlag{"GatherSamplesZero", {"--gather-samples", "0"}, {"--gather-samples", "0"}},
                       BadFlag{"ShOrderTooHigh", {"--sh-order", "99"}, {"--sh-order", "99"}},
                       BadFlag{"ThreadsNegative", {"--threads", "-3"}, {"--threads", "-3"}},
                       BadFlag{"TimeBudgetNegative", {"--time-budget", "-1"}, {"--time-budget", "-1"}},
