@@ -134,8 +134,9 @@ void leafMean(const RadiosityField& field, uint32_t element, const SolutionEleme
 void FinalGatherOptions::validate() const {
     if (samples < 1 || samples > 4096)
         throw Error("final gather: samples = " + std::to_string(samples) + " is outside 1..4096");
-    if (pointsPerFace < 1 || pointsPerFace > 1024)
-        throw Error("final gather: points per face = " + std::to_string(pointsPerFace) + " is outside 1..1024");
+    if (leastPointsPerLeaf < 1 || leastPointsPerLeaf > 1024)
+        throw Error("final gather: least points per leaf = " + std::to_string(leastPointsPerLeaf) +
+                    " is outside 1..1024");
     if (passes < 1 || passes > 8)
         throw Error("final gather: passes = " + std::to_string(passes) + " is outside 1..8");
 }
@@ -259,7 +260,7 @@ void FinalGather::leafMeans(const Level& source, Solution& out, std::vector<Rgb>
     constexpr double kMostPoints = 4096;
     double totalArea = 0;
     for (const SolutionElement& e : solution.elements) totalArea += e.area;
-    const double minPoints = std::max(4.0, std::min(double(options.pointsPerFace), 4e6 / double(std::max<size_t>(1, leaves))));
+    const double minPoints = std::max(4.0, std::min(double(options.leastPointsPerLeaf), 4e6 / double(std::max<size_t>(1, leaves))));
     std::vector<uint64_t> leafRays(leaves, 0), leafPoints(leaves, 0);
     const size_t chunk = std::max<size_t>(256, leaves / 50 + 1);
     for (size_t begin = 0; begin < leaves; begin += chunk) {

@@ -13,30 +13,34 @@
 //   kernel cos θ_x cos θ_y / r²:  V = Σ w_j v_j / Σ w_j. This ratio estimator is exact where
 //   the emitter is wholly visible or wholly hidden, so it adds noise only in penumbrae.
 //   Point and spot lights: I(ω)·cos θ / r² with one shadow ray.
-// - E_indirect: cosine-distributed rays about n, π times the mean radiance they read where
-//   they land: (B(y) − π·Le(y))/π with B(y) the mean of the leaf hit (the emitted part is
-//   E_direct's), glossy leaves through their outgoing SH distribution. A hit closer than two
-//   leaf sizes, where a leaf's mean would be seen at a large solid angle (contacts), gets
-//   its direct light evaluated there, over the leaf's mean indirect irradiance.
+// - E_indirect, in two parts split at the near distance R (two sizes of the scene's
+//   90th-percentile leaf). Near: the point's own cosine-distributed rays, π times the mean
+//   radiance of those that land within R: (B(y) − π·Le(y))/π with B(y) the mean of the leaf
+//   hit (the emitted part is E_direct's), glossy leaves through their outgoing SH
+//   distribution; a hit closer than two of its leaf's sizes gets its direct light evaluated
+//   where it lands, over that leaf's mean indirect irradiance. Far: a smooth field of the
+//   leaves' far irradiance per unit of open directions, times the fraction of the point's
+//   rays that leave R toward a front side (a ray landing on the back of a one-sided surface,
+//   the inside of a closed object, sees nothing).
 //
-// Levels. At construction every leaf gets the area mean of this estimate over stratified
-// points, with the source's smooth field as control variate and as many points as its face
-// needs for its mean; `passes` such passes run, the first reading the solver's leaves, each
+// Leaf means. At construction every leaf gets the area mean of the full estimate (every
+// ray shaded wherever it lands) over points in proportion to its area, one 4D lattice per
+// leaf stratifying position and indirect direction together, with the source's smooth field
+// as control variate; `passes` such passes run, the first reading the solver's leaves, each
 // next one the previous pass's (one more bounce at the gather's resolution each). The last
-// pass's leaf means (`gathered()`, and `field()` their smooth reconstruction) carry exact
-// direct light at the element level and feed faces.csv, report.json and vertex colours;
-// output points gather reading them.
+// pass's leaf means (`gathered()`, and `field()` their smooth reconstruction) feed faces.csv,
+// report.json and vertex colours; output points gather reading them.
 //
-// Sampling: every point's numbers come from a rank-1 lattice (R2 sequence) shifted by a hash
-// of the point's key, so results are deterministic and independent of threads. A point's
-// budget is `samples` indirect rays and, per emitter, `samples/4` shadow rays scaled by the
-// emitter's share of the unoccluded irradiance (at least 1), raised to `samples` where the
-// first rays disagree (a penumbra). Callers that average several points (a pixel's
-// sub-samples) give each a `share` of the budget and a distinct `slot` under one key: the
-// slots read consecutive runs of the key's lattices, so the points' rays together are
-// stratified as one point's would be. The caller must number slots so that a slot is not a
-// function of the point's position (the renderer permutes them per pixel): runs that follow
-// positions spread over a leaf made its mean 3% dark.
+// Sampling: every point's numbers come from rank-1 lattices (R2) shifted by hashes of the
+// point's key, so results are deterministic and independent of threads. A point's budget is
+// `samples` indirect rays and, per emitting object, `samples/4` shadow rays scaled by its
+// share of the unoccluded irradiance (at least 4), raised to `samples` where the first rays
+// disagree (a penumbra). Callers that average several points (a pixel's sub-samples) give
+// each a `share` of the budget and a distinct `slot` under one key: the slots read
+// consecutive runs of the key's lattices, so the points' rays together are stratified as one
+// point's would be. Slots must not be a function of the points' positions (the renderer
+// permutes them per pixel): runs that follow positions correlate where a point is with where
+// its rays go, which biases estimates that stop early.
 //
 // Glossy leaves: what the solver had them reflect (diffuse and specular), scaled per channel
 // by gathered over solved irradiance; their outgoing distribution keeps the solver's shape.
@@ -65,7 +69,7 @@ struct FinalGatherOptions {
     /// Least sample points per leaf for the leaf means (fewer in scenes of over 62,500
     /// leaves, so that these stay near 4 million points), 1..1024. Leaves get points in
     /// proportion to their area, 250,000 in all per pass, at most 4096 each.
-    int pointsPerFace = 64;
+    int leastPointsPerLeaf = 64;
     uint64_t seed = 1;
     ReconstructOptions reconstruct;
     /// Passes of the leaf means (1..8): the first reads the solver's field, each next one the
