@@ -507,8 +507,8 @@ FinalGather::Sample FinalGather::gatherPoint(const GatherPoint& p, const Level& 
     const int most = std::max(first, int(std::lround(share * samples)));
     out.direct = directIrradiance(p.position, x, n, key, first, most, rays, &out.shadow, slot);
     // Indirect: cosine-distributed rays reading the source. The near field is what they
-    // find within kNear leaf sizes of the receiving leaf: where the leaf's mean stops
-    // standing for the point (contacts, corners).
+    // find within the near distance: where a leaf's mean stops standing for the point
+    // (contacts, corners).
     const double nearDistance = m_nearDistance;
     Rgb indirect;
     {
