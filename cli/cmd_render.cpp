@@ -25,6 +25,7 @@
 #include "dirclust/render.h"
 #include "dirclust/solver.h"
 #include "render_image.h"
+#include "solve_outputs.h"
 
 namespace fs = std::filesystem;
 
@@ -135,13 +136,7 @@ void run(const RenderArgs& args, const Globals& globals) {
     options.samplesPerAxis = args.samples;
     std::unique_ptr<FinalGather> gather;
     if (gs.enabled) {
-        FinalGatherOptions fo;
-        fo.samples = gs.samples;
-        fo.seed = gs.seed;
-        const ProgressCallback progress = makeProgress(globals);
-        gather = std::make_unique<FinalGather>(scene, solution, fo, [&](double f) {
-            return !progress || progress("final gather (faces)", f);
-        });
+        gather = makeFinalGather(scene, solution, gs.samples, gs.seed, globals);
         options.gather = gather.get();
         options.seed = gs.seed;
     }

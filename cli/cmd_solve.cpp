@@ -137,15 +137,7 @@ void runSolve(const SolveArgs& a, const Globals& globals) {
     // render's samples in the exports.
     const auto tg = std::chrono::steady_clock::now();
     std::unique_ptr<FinalGather> gather;
-    if (a.finalGather == "on") {
-        FinalGatherOptions fo;
-        fo.samples = a.gatherSamples;
-        fo.seed = a.seed;
-        const ProgressCallback progress = makeProgress(globals);
-        gather = std::make_unique<FinalGather>(scene, solution, fo, [&](double f) {
-            return !progress || progress("final gather (faces)", f);
-        });
-    }
+    if (a.finalGather == "on") gather = makeFinalGather(scene, solution, a.gatherSamples, a.seed, globals);
     if (interrupted()) throw Cancelled();
     const Solution& shown = gather ? gather->gathered() : solution;
     const double tGatherFaces = secondsSince(tg);

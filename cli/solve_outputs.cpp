@@ -53,6 +53,17 @@ void runJobs(const std::vector<std::function<void()>>& jobs) {
 
 }  // namespace
 
+std::unique_ptr<FinalGather> makeFinalGather(const Scene& scene, const Solution& solution, int samples, uint64_t seed,
+                                             const Globals& globals) {
+    FinalGatherOptions options;
+    options.samples = samples;
+    options.seed = seed;
+    const ProgressCallback progress = makeProgress(globals);
+    return std::make_unique<FinalGather>(scene, solution, options, [&](double f) {
+        return !progress || progress("final gather (faces)", f);
+    });
+}
+
 ExportSummary writeSolveOutputs(const io::OutputStage& stage, const Scene& scene, const Solution& solution,
                                 const ExportOptions& options, const ProgressCallback& progress) {
     ExportSummary s;

@@ -1,6 +1,7 @@
 // The exported forms a solve writes beside report.json and faces.csv (DESIGN 4.3).
 #pragma once
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -27,6 +28,11 @@ struct ExportSummary {
     std::vector<std::string> files;  ///< relative paths written
     double gatherSeconds = 0;  ///< lightmap texels and render.exr, when gathered
 };
+
+/// The final gather of `solution` (its leaf means computed here, with progress on stderr
+/// as "final gather (faces)"), as solve and render build it.
+std::unique_ptr<FinalGather> makeFinalGather(const Scene& scene, const Solution& solution, int samples, uint64_t seed,
+                                             const Globals& globals);
 
 /// Writes solution.bin, lightmaps/, scene.pov, scene_physical.pov, scene.usda, scene.ply
 /// and render.exr (when the scene has a camera) into the stage.
