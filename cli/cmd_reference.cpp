@@ -140,8 +140,19 @@ io::LightmapOptions lightmapLayout(const ReferenceArgs& args, const SolveReport&
             source = "report.json";
         };
         number("lightmap_size", layout.maxSize);
+        number("atlas_size", layout.atlasSize);
         number("texels_per_unit", layout.texelsPerUnit);
         number("padding", layout.padding);
+        // Reports without "layout" come from solves that wrote per-object lightmaps.
+        layout.layout = io::LightmapLayout::PerObject;
+        if (it->contains("layout")) {
+            const nlohmann::json& v = (*it)["layout"];
+            if (v == "atlas") layout.layout = io::LightmapLayout::Atlas;
+            else if (v != "per-object")
+                throw Error(reportPath.string() + ": lightmaps.layout = " + v.dump() +
+                            (v == "none" ? " (the solve wrote no lightmaps; solve without --lightmaps none)"
+                                         : " is not one of \"atlas\", \"per-object\""));
+        }
     }
     if (!args.lightmapSize.empty()) {
         const uint64_t size = parseCount("--lightmap-size", args.lightmapSize, 8);
@@ -192,7 +203,26 @@ void runLightmapReferenceCommand(const ReferenceArgs& args, const Globals& globa
     const std::vector<std::string> stems = io::lightmapFileStems(scene);
     // The solve's own lightmaps, when there, must have this layout's sizes: a solve run with
     // other lightmap flags than its report.json records is caught here, not at compare.
-    for (size_t o = 0; o < scene.objects.size(); ++o) {
+    if (layout.layout == io::LightmapLayout::Atlas) {
+        const fs::path manifestPath = solveDir / "lightmaps" / "atlas.json";
+        const io::AtlasLayout atlas = io::layoutAtlas(scene, layout);
+        if (fs::exists(manifestPath)) {
+            const io::AtlasManifest manifest = io::readAtlasManifest(manifestPath);
+            for (const io::AtlasManifest::Object& m : manifest.objects) {
+                const io::AtlasEntry* e = m.index < atlas.objects.size() ? &atlas.objects[m.index] : nullptr;
+                if (!e || e->page != m.page || e->x != m.x || e->y != m.y || e->uvs.width != m.width ||
+                    e->uvs.height != m.height)
+                    throw Error(manifestPath.string() + ": object '" + m.name + "' lies at page " +
+                                std::to_string(m.page) + " (" + std::to_string(m.x) + ", " + std::to_string(m.y) +
+                                ") " + std::to_string(m.width) + "x" + std::to_string(m.height) +
+                                " but the atlas layout (" + layoutSource.get<std::string>() +
+                                ": atlas_size " + std::to_string(layout.atlasSize) + ", texels_per_unit " +
+                                shortNumber(layout.texelsPerUnit) + ") puts it elsewhere; pass the solve's "
+                                "--atlas-size / --texel-density");
+            }
+        }
+    }
+    for (size_t o = 0; o < scene.objects.size() && layout.layout == io::LightmapLayout::PerObject; ++o) {
         const fs::path file = solveDir / "lightmaps" / (stems[o] + ".exr");
         if (scene.objects[o].faces.empty() || !fs::exists(file)) continue;
         const io::LightmapUvs uvs = io::lightmapUvs(scene, uint32_t(o), layout);
@@ -237,6 +267,7 @@ void runLightmapReferenceCommand(const ReferenceArgs& args, const Globals& globa
         const std::string file = "lightmaps/" + stems[lm.object] + ".exr";
         io::writeExrChannels(stage.path(file), lm.width, lm.height, channels, false, rec709);
         objects.push_back({{"name", scene.objects[lm.object].name},
+                           {"index", lm.object},
                            {"file", file},
                            {"width", lm.width},
                            {"height", lm.height},
@@ -253,7 +284,9 @@ void runLightmapReferenceCommand(const ReferenceArgs& args, const Globals& globa
     report["samples_per_texel"] = options.samplesPerTexel;
     report["seed"] = options.seed;
     report["threads"] = options.threads;
-    report["lightmaps"] = {{"lightmap_size", layout.maxSize},
+    report["lightmaps"] = {{"layout", layout.layout == io::LightmapLayout::Atlas ? "atlas" : "per-object"},
+                           {"atlas_size", layout.atlasSize},
+                           {"lightmap_size", layout.maxSize},
                            {"texels_per_unit", layout.texelsPerUnit},
                            {"padding", layout.padding},
                            {"layout_from", layoutSource},
@@ -370,8 +403,9 @@ void addReferenceCommand(CLI::App& app, Globals& globals) {
     args->sppOpt = sub->add_option("--spp", args->spp, "Paths per pixel for --image (default 64)")
                        ->type_name("N");
     sub->add_flag("--lightmaps", args->lightmaps,
-                  "Reference lightmaps (lightmaps/NAME.exr with R, G, B = B/pi and area) at the "
-                  "texels of the solve's lightmaps; SCENE is then the solve's output directory");
+                  "Reference lightmaps (lightmaps/NAME.exr per object with R, G, B = B/pi and area) at "
+                  "the texels of the solve's lightmaps (atlas or per object); SCENE is then the solve's "
+                  "output directory");
     args->samplesPerTexelOpt =
         sub->add_option("--samples-per-texel", args->samplesPerTexel,
                         "Paths per texel for --lightmaps (>= 2, default 256)")
@@ -382,8 +416,8 @@ void addReferenceCommand(CLI::App& app, Globals& globals) {
                         "record it (default 256)")
             ->type_name("N");
     args->texelsPerUnitOpt =
-        sub->add_option("--texels-per-unit", args->texelsPerUnit,
-                        "--lightmaps: the solve's --texels-per-unit, when its report.json does not "
+        sub->add_option("--texel-density,--texels-per-unit", args->texelsPerUnit,
+                        "--lightmaps: the solve's --texel-density, when its report.json does not "
                         "record it (default 0)")
             ->type_name("X");
     sub->callback([args, &globals] { runReferenceCommand(*args, globals); });

@@ -27,8 +27,9 @@ struct SolveArgs {
     uint64_t seed = 1;
     double maxMemory = 0;
     bool summary = false, noExports = false, floatExr = false;
-    int lightmapSize = 256;
+    int lightmapSize = 256, atlasSize = 1024;
     double texelsPerUnit = 0;
+    std::string lightmaps = "atlas", previews = "png";
     std::string colorSpace = "lin_rec709", directional = "none", finalGather = "on";
     int gatherSamples = 64;
     CLI::Option *clusteringOpt = nullptr, *shOrderOpt = nullptr, *epsilonOpt = nullptr, *visibilityOpt = nullptr,
@@ -146,8 +147,16 @@ void runSolve(const SolveArgs& a, const Globals& globals) {
     stage.writeText("faces.csv", io::formatFacesCsv(scene, shown.polygonRadiosity, shown.polygonArea, nullptr));
     ExportOptions eo;
     eo.exports = !a.noExports;
+    if (a.lightmaps != "atlas" && a.lightmaps != "per-object" && a.lightmaps != "none")
+        throw Error("--lightmaps = \"" + a.lightmaps + "\" is not one of atlas, per-object, none");
+    if (a.previews != "png" && a.previews != "none")
+        throw Error("--previews = \"" + a.previews + "\" is not one of png, none");
+    eo.writeLightmaps = a.lightmaps != "none";
+    eo.lightmaps.layout = a.lightmaps == "per-object" ? io::LightmapLayout::PerObject : io::LightmapLayout::Atlas;
     eo.lightmaps.maxSize = a.lightmapSize;
+    eo.lightmaps.atlasSize = a.atlasSize;
     eo.lightmaps.texelsPerUnit = a.texelsPerUnit;
+    eo.lightmaps.preview = a.previews == "png";
     eo.lightmaps.colorSpace = a.colorSpace;
     eo.lightmaps.halfFloat = !a.floatExr;
     if (a.directional != "none" && a.directional != "sh1")
@@ -242,9 +251,32 @@ void runSolve(const SolveArgs& a, const Globals& globals) {
     }
     r["objects"] = objects;
     // The lightmap layout, so that `dirclust reference DIR --lightmaps` traces the same texels.
-    r["lightmaps"] = {{"lightmap_size", eo.lightmaps.maxSize},
-                      {"texels_per_unit", eo.lightmaps.texelsPerUnit},
-                      {"padding", eo.lightmaps.padding}};
+    // texels_per_unit is the density the layout used (resolved when automatic), so the same
+    // options reproduce the same texels.
+    {
+        const io::LightmapStats& ls = exported.lightmaps;
+        const bool atlas = eo.lightmaps.layout == io::LightmapLayout::Atlas;
+        nlohmann::ordered_json lm;
+        lm["layout"] = !eo.writeLightmaps || !eo.exports ? "none" : atlas ? "atlas" : "per-object";
+        lm["lightmap_size"] = eo.lightmaps.maxSize;
+        lm["atlas_size"] = eo.lightmaps.atlasSize;
+        lm["texels_per_unit"] = atlas && ls.layout.texelsPerUnit > 0 ? ls.layout.texelsPerUnit : eo.lightmaps.texelsPerUnit;
+        lm["texels_per_unit_requested"] = eo.lightmaps.texelsPerUnit;
+        lm["padding"] = eo.lightmaps.padding;
+        lm["files"] = ls.files;
+        lm["pages"] = atlas ? ls.layout.pages.size() : 0;
+        lm["charts"] = ls.charts;
+        lm["texels"] = ls.texels;
+        lm["file_texels"] = ls.fileTexels;
+        lm["utilization"] = ls.fileTexels > 0 ? double(ls.texels) / double(ls.fileTexels) : 0.0;
+        lm["bake_s"] = ls.bakeSeconds;
+        lm["write_s"] = ls.writeSeconds;
+        r["lightmaps"] = lm;
+        for (const std::string& w : ls.layout.warnings) {
+            log(LogLevel::Warning, "lightmaps: " + w);
+            r["warnings"].push_back("lightmaps: " + w);
+        }
+    }
     r["outputs"] = exported.files;
     r["timing_s"]["export"] = tExport;
     stage.writeText("report.json", r.dump(2) + "\n");
@@ -294,9 +326,15 @@ void addSolveCommand(CLI::App& app, Globals& globals) {
         ->check(numberAtLeast(0, false));
     sub->add_flag("--summary", args->summary, "Print per-object radiosity and the energy balance on stdout");
     sub->add_flag("--no-exports", args->noExports, "Write only report.json, faces.csv and solution.bin");
-    sub->add_option("--lightmap-size", args->lightmapSize, "Largest lightmap atlas side in texels (default 256)")
+    sub->add_option("--lightmap-size", args->lightmapSize, "Per-object lightmaps: largest side in texels (default 256)")
         ->check(CLI::Range(8, 16384));
-    sub->add_option("--texels-per-unit", args->texelsPerUnit, "Lightmap texel density (overrides --lightmap-size)");
+    sub->add_option("--lightmaps", args->lightmaps, "Lightmap layout: atlas (default) | per-object | none");
+    sub->add_option("--atlas-size", args->atlasSize, "Atlas page side in texels, a power of two (default 1024)")
+        ->check(CLI::Range(64, 16384));
+    sub->add_option("--texel-density,--texels-per-unit", args->texelsPerUnit,
+                    "Lightmap texels per scene unit (default: about a million texels over the scene; "
+                    "per-object: the largest that fits --lightmap-size)");
+    sub->add_option("--previews", args->previews, "Lightmap PNG previews: png (default) | none");
     sub->add_option("--color-space", args->colorSpace, "Lightmap colour space in the OCIO config (default lin_rec709)");
     sub->add_flag("--float", args->floatExr, "32-bit float lightmaps (default half)");
     sub->add_option("--directional", args->directional, "Directional lightmap channels: none | sh1");

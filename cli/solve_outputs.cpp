@@ -102,22 +102,26 @@ ExportSummary writeSolveOutputs(const io::OutputStage& stage, const Scene& scene
         writeRenderExr(stage.path("render.exr"), image, false);
     }
     step("lightmaps", 0.3);
-    io::LightmapTimings lightmapTimes;
-    const std::vector<std::string> lightmapFiles =
-        io::writeLightmaps(stage, scene, shown, options.lightmaps, &field, gather, &lightmapTimes);
-    if (gather) s.gatherSeconds += lightmapTimes.bakeSeconds;
+    std::vector<std::string> lightmapFiles;
+    if (options.writeLightmaps) {
+        lightmapFiles = io::writeLightmaps(stage, scene, shown, options.lightmaps, &field, gather, &s.lightmaps);
+        if (gather) s.gatherSeconds += s.lightmaps.bakeSeconds;
+    }
+    const std::vector<io::LightmapBinding> bindings =
+        io::lightmapBindings(scene, options.lightmaps, lightmapFiles, s.lightmaps.layout);
     step("pov, ply", 0.8);
     // Independent files, written side by side; each depends only on its own inputs, so the
     // bytes do not depend on the scheduling.
     runJobs({
-        [&] { io::writePovScenes(stage, scene, shown, povOptions, sharePov ? &field : nullptr); },
+        [&] { io::writePovScenes(stage, scene, shown, povOptions, sharePov ? &field : nullptr, &bindings); },
         [&] { io::writePly(stage.path("scene.ply"), scene, shown, plyOptions, sharePly ? &field : nullptr); },
     });
     step("usd", 0.9);
     // scene.usda binds each object's lightmap (UsdUVTexture, raw colour space) and carries
     // per-vertex displayColor as a fallback.
-    const io::UsdExtras usdExtras = usdLightmapExtras(scene, shown, options.lightmaps, lightmapFiles,
-                                                      sameReconstruct(fieldOptions, options.lightmaps.reconstruct) ? &field : nullptr);
+    const io::UsdExtras usdExtras =
+        usdLightmapExtras(scene, shown, options.lightmaps, bindings,
+                          sameReconstruct(fieldOptions, options.lightmaps.reconstruct) ? &field : nullptr);
     stage.writeText("scene.usda", io::writeUsda(scene, &usdExtras));
     s.files.insert(s.files.end(), lightmapFiles.begin(), lightmapFiles.end());
     s.files.insert(s.files.end(), {"scene.pov", "scene_physical.pov", "scene.usda", "scene.ply"});

@@ -16,6 +16,7 @@ namespace dirclust::cli {
 
 struct ExportOptions {
     bool exports = true;          ///< false: only report.json, faces.csv and solution.bin
+    bool writeLightmaps = true;   ///< false: no lightmaps/ (scene.usda and scene.pov use vertex colours)
     io::LightmapOptions lightmaps;
     int renderWidth = 0, renderHeight = 0;  ///< 0 = the camera's resolution
     /// When set (built on this scene and solution), every export carries the final gather:
@@ -27,6 +28,7 @@ struct ExportOptions {
 struct ExportSummary {
     std::vector<std::string> files;  ///< relative paths written
     double gatherSeconds = 0;  ///< lightmap texels and render.exr, when gathered
+    io::LightmapStats lightmaps;   ///< what the lightmaps hold (empty when none were written)
 };
 
 /// The final gather of `solution` (its leaf means computed here, with progress on stderr

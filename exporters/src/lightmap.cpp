@@ -18,6 +18,7 @@
 #include "dirclust/error.h"
 #include "dirclust/io/lightmap.h"
 #include "dirclust/io/output_stage.h"
+#include "lightmap_internal.h"
 
 namespace dirclust::io {
 
@@ -236,6 +237,58 @@ double coverage(const Tri2& t, int x, int y) {
     return 0.5 * std::abs(area);
 }
 
+// Why an object's own UVs cannot serve as a lightmap layout, or "" when they can: they
+// must lie in [0,1]², cover some area, and not overlap. Overlap is measured on a grid of
+// kGrid² cells: a cell centre inside more than one UV triangle (a shared edge or corner
+// counts once: the test is strict inside an inset of 1e-6) is overlapped; more than 0.5% of
+// the covered cells (authored UVs that touch along seams give none) means the UVs overlap.
+std::string inputUvProblem(const Scene& scene, const Object& obj) {
+    constexpr int kGrid = 512;
+    std::vector<uint8_t> hits(size_t(kGrid) * kGrid, 0);
+    size_t covered = 0, overlapped = 0;
+    for (size_t f = 0; f < obj.faces.size(); ++f) {
+        const Face& face = obj.faces[f];
+        for (int k = 0; k < face.count; ++k) {
+            if (face.uv[k] >= obj.uvs.size())
+                throw Error(scene.path + ": object " + obj.name + " face " + std::to_string(f) +
+                            " uses UV index " + std::to_string(face.uv[k]) + " of " +
+                            std::to_string(obj.uvs.size()));
+            const Vec2 t = obj.uvs[face.uv[k]];
+            if (!(t.u >= 0 && t.u <= 1 && t.v >= 0 && t.v <= 1))
+                return "face " + std::to_string(f) + " has UV (" + std::to_string(t.u) + ", " +
+                       std::to_string(t.v) + ") outside [0,1]";
+        }
+        for (int k = 1; k + 1 < face.count; ++k) {
+            Tri2 t;
+            const int idx[3] = {0, k, k + 1};
+            for (int j = 0; j < 3; ++j) {
+                const Vec2 uv = obj.uvs[face.uv[idx[j]]];
+                t.p[j] = {uv.u * kGrid, uv.v * kGrid};
+            }
+            double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
+            for (const Vec2& q : t.p) {
+                x0 = std::min(x0, q.u); x1 = std::max(x1, q.u);
+                y0 = std::min(y0, q.v); y1 = std::max(y1, q.v);
+            }
+            for (int y = std::max(0, int(y0)); y <= std::min(kGrid - 1, int(y1)); ++y)
+                for (int x = std::max(0, int(x0)); x <= std::min(kGrid - 1, int(x1)); ++x) {
+                    double l[3];
+                    if (!barycentric(t, {x + 0.5, y + 0.5}, l)) continue;
+                    if (!(l[0] > 1e-6 && l[1] > 1e-6 && l[2] > 1e-6)) continue;
+                    uint8_t& h = hits[size_t(y) * kGrid + size_t(x)];
+                    if (h == 0) ++covered;
+                    else if (h == 1) ++overlapped;
+                    h = uint8_t(std::min(2, h + 1));
+                }
+        }
+    }
+    if (covered == 0) return "they cover no area";
+    if (double(overlapped) > 0.005 * double(covered))
+        return "they overlap on " + std::to_string(int(std::lround(100.0 * double(overlapped) / double(covered)))) +
+               "% of the area they cover";
+    return {};
+}
+
 std::string lower(std::string s) {
     for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
     return s;
@@ -255,14 +308,32 @@ void LightmapOptions::validate() const {
     if (dilation < 0 || dilation > 256)
         bad("dilation", std::to_string(dilation), "is outside 0..256");
     if (colorSpace.empty()) bad("color_space", "\"\"", "is empty");
+    if (atlasSize < 64 || atlasSize > kMaxAtlas || (atlasSize & (atlasSize - 1)) != 0)
+        bad("atlas_size", std::to_string(atlasSize), "is not a power of two in 64..16384");
+    if (!(targetTexels >= 1000) || !std::isfinite(targetTexels))
+        bad("target_texels", std::to_string(targetTexels), "must be a finite number >= 1000");
 }
 
 LightmapUvs lightmapUvs(const Scene& scene, uint32_t object, const LightmapOptions& options) {
     options.validate();
+    std::optional<LightmapUvs> uvs = detail::lightmapUvsFitting(scene, object, options, options.texelsPerUnit, 0);
+    return std::move(*uvs);
+}
+
+namespace detail {
+
+std::optional<LightmapUvs> lightmapUvsFitting(const Scene& scene, uint32_t object,
+                                              const LightmapOptions& options, double texelsPerUnit,
+                                              int maxSide) {
     const Object& obj = scene.objects.at(object);
+    const bool bounded = maxSide > 0;
     LightmapUvs out;
     out.faceUv.resize(obj.faces.size());
-    if (!obj.uvs.empty()) {
+    const std::string unusable = obj.uvs.empty() ? std::string() : inputUvProblem(scene, obj);
+    if (!unusable.empty())
+        out.warning = "object '" + obj.name + "': its UVs are not used for the lightmap (" + unusable +
+                      "); charts are generated";
+    if (!obj.uvs.empty() && unusable.empty()) {
         out.fromInput = true;
         double area3 = 0, areaUv = 0;
         for (size_t f = 0; f < obj.faces.size(); ++f) {
@@ -282,19 +353,22 @@ LightmapUvs lightmapUvs(const Scene& scene, uint32_t object, const LightmapOptio
                                          (t[k + 1].u - t[0].u) * (t[k].v - t[0].v));
         }
         int size = options.maxSize;
-        if (options.texelsPerUnit > 0 && areaUv > 0) {
-            const double s = std::ceil(options.texelsPerUnit * std::sqrt(area3 / areaUv));
+        if (texelsPerUnit > 0 && areaUv > 0) {
+            const double s = std::ceil(texelsPerUnit * std::sqrt(area3 / areaUv));
+            if (bounded && s > maxSide) return std::nullopt;
             if (s > kMaxAtlas)
                 throw Error("lightmap of " + obj.name + ": " + std::to_string(s) +
                             " texels wide at texels_per_unit " +
-                            std::to_string(options.texelsPerUnit) + " exceeds 16384");
+                            std::to_string(texelsPerUnit) + " exceeds 16384");
             size = std::max(8, int(s));
         }
         out.width = out.height = size;
+        out.charts = 1;
         return out;
     }
 
     std::vector<Chart> charts = makeCharts(obj);
+    out.charts = int(charts.size());
     if (charts.empty()) {
         out.width = out.height = 8;
         return out;
@@ -305,7 +379,7 @@ LightmapUvs lightmapUvs(const Scene& scene, uint32_t object, const LightmapOptio
         area += (c.umax - c.umin) * (c.vmax - c.vmin);
         widest = std::max(widest, std::max(c.umax - c.umin, c.vmax - c.vmin));
     }
-    double s = options.texelsPerUnit;
+    double s = texelsPerUnit;
     int width = 0, height = 0;
     if (s > 0) {
         double texels = 0;
@@ -317,11 +391,13 @@ LightmapUvs lightmapUvs(const Scene& scene, uint32_t object, const LightmapOptio
             widestChart = int(std::max<double>(widestChart, w));
         }
         width = std::max(widestChart, int(std::ceil(std::sqrt(texels * 1.1))));
+        if (bounded && width > maxSide) return std::nullopt;
         if (width > kMaxAtlas)
             throw Error("lightmap of " + obj.name + ": atlas " + std::to_string(width) +
                         " texels wide at texels_per_unit " + std::to_string(s) +
                         " exceeds 16384; lower --texels-per-unit");
         height = pack(charts, s, options.padding, width);
+        if (bounded && height > maxSide) return std::nullopt;
         if (height > kMaxAtlas)
             throw Error("lightmap of " + obj.name + ": atlas " + std::to_string(height) +
                         " texels high exceeds 16384; lower --texels-per-unit");
@@ -362,6 +438,8 @@ LightmapUvs lightmapUvs(const Scene& scene, uint32_t object, const LightmapOptio
     return out;
 }
 
+}  // namespace detail
+
 std::vector<std::string> lightmapFileStems(const Scene& scene) {
     std::vector<std::string> stems;
     std::set<std::string> used;
@@ -399,9 +477,13 @@ ElementField makeIncidentSh1Field(const Scene& scene, const Solution& solution,
 }
 
 LightmapTexels lightmapTexels(const Scene& scene, uint32_t object, const LightmapOptions& options) {
+    return lightmapTexels(scene, object, lightmapUvs(scene, object, options));
+}
+
+LightmapTexels lightmapTexels(const Scene& scene, uint32_t object, const LightmapUvs& uvs) {
     const Object& obj = scene.objects.at(object);
     LightmapTexels lm;
-    lm.uvs = lightmapUvs(scene, object, options);
+    lm.uvs = uvs;
     const int W = lm.uvs.width, H = lm.uvs.height;
     lm.width = W;
     lm.height = H;
@@ -484,9 +566,10 @@ LightmapTexels lightmapTexels(const Scene& scene, uint32_t object, const Lightma
 
 Lightmap bakeLightmap(const Scene& scene, const RadiosityField& field,
                       const ElementField* sh1Field, uint32_t object,
-                      const LightmapOptions& options, const FinalGather* gather, double gatherTexels) {
+                      const LightmapOptions& options, const FinalGather* gather, double gatherTexels,
+                      const LightmapUvs* uvs) {
     const Object& obj = scene.objects.at(object);
-    LightmapTexels texels = lightmapTexels(scene, object, options);
+    LightmapTexels texels = uvs ? lightmapTexels(scene, object, *uvs) : lightmapTexels(scene, object, options);
     Lightmap lm;
     const int W = texels.width, H = texels.height;
     lm.width = W;
@@ -571,14 +654,11 @@ Lightmap bakeLightmap(const Scene& scene, const RadiosityField& field,
     return lm;
 }
 
-namespace {
+namespace detail {
 
-// Converts and writes one object's baked lightmap (EXR, and PNG preview); returns the
-// relative paths written, EXR first. Reads only shared const state, so objects run in
-// parallel; every file depends on its own object only.
-std::vector<std::string> writeObjectLightmap(const OutputStage& stage, const Lightmap& lm, bool sh1,
-                                             const LightmapColor& color, const std::string& stem,
-                                             const LightmapOptions& options) {
+std::vector<std::string> writeLightmapFiles(const OutputStage& stage, const Lightmap& lm, bool sh1,
+                                            const LightmapColor& color, const std::string& stem,
+                                            const LightmapOptions& options) {
     std::vector<std::string> written;
     const size_t nt = size_t(lm.width) * size_t(lm.height);
     std::vector<ExrChannel> channels;
@@ -621,13 +701,57 @@ std::vector<std::string> writeObjectLightmap(const OutputStage& stage, const Lig
     return written;
 }
 
-}  // namespace
+void forEachInOrder(size_t begin, size_t end, const std::function<void(size_t)>& job) {
+    std::vector<std::exception_ptr> errors(end - begin);
+    std::atomic<size_t> firstError{end};
+    tbb::parallel_for(tbb::blocked_range<size_t>(begin, end, 1), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t k = r.begin(); k < r.end(); ++k) {
+            if (k > firstError.load()) continue;
+            try {
+                tbb::this_task_arena::isolate([&] { job(k); });
+            } catch (...) {
+                errors[k - begin] = std::current_exception();
+                size_t current = firstError.load();
+                while (k < current && !firstError.compare_exchange_weak(current, k)) {
+                }
+            }
+        }
+    });
+    if (firstError.load() < end) std::rethrow_exception(errors[firstError.load() - begin]);
+}
+
+std::vector<double> gatherTexelBudgets(const Scene& scene, const FinalGather* gather) {
+    // The final gather's budget: full gathers for about kGatherTexels texels in the scene,
+    // shared by the objects in proportion to their area (a scene of many small objects, each
+    // with a lightmap of lightmap_size², would otherwise gather ~70 rays for each of tens of
+    // millions of texels).
+    constexpr double kGatherTexels = 4e6;
+    std::vector<double> budget(scene.objects.size(), 0);
+    if (!gather) return budget;
+    double totalArea = 0;
+    for (uint32_t o = 0; o < scene.objects.size(); ++o) {
+        for (const Face& f : scene.objects[o].faces) budget[o] += faceArea(scene.objects[o], f);
+        totalArea += budget[o];
+    }
+    for (double& b : budget) b = totalArea > 0 ? kGatherTexels * b / totalArea : 0;
+    return budget;
+}
+
+size_t sampledTexels(const Lightmap& lm) {
+    size_t n = 0;
+    for (TexelState t : lm.state) n += t == TexelState::Covered || t == TexelState::Edge ? 1 : 0;
+    return n;
+}
+
+}  // namespace detail
 
 std::vector<std::string> writeLightmaps(const OutputStage& stage, const Scene& scene,
                                         const Solution& solution, const LightmapOptions& options,
                                         const RadiosityField* sharedField, const FinalGather* gather,
-                                        LightmapTimings* timings) {
+                                        LightmapStats* statsOut) {
     options.validate();
+    LightmapStats ownStats;
+    LightmapStats& stats = statsOut ? *statsOut : ownStats;
     const LightmapColor color(options);
     if (gather) sharedField = &gather->field();
     std::optional<RadiosityField> ownField;
@@ -635,6 +759,10 @@ std::vector<std::string> writeLightmaps(const OutputStage& stage, const Scene& s
     const RadiosityField& field = sharedField ? *sharedField : *ownField;
     std::optional<ElementField> shField;
     if (options.directionalSh1) shField.emplace(makeIncidentSh1Field(scene, solution, options.reconstruct));
+    const ElementField* sh = shField ? &*shField : nullptr;
+    if (options.layout == LightmapLayout::Atlas)
+        return detail::writeAtlasLightmaps(stage, scene, options, field, sh, gather, color, stats);
+
     std::vector<bool> hasLeaves(scene.objects.size(), false);
     for (const SolutionElement& e : solution.elements)
         if (e.object < hasLeaves.size()) hasLeaves[e.object] = true;
@@ -650,60 +778,39 @@ std::vector<std::string> writeLightmaps(const OutputStage& stage, const Scene& s
     // memory and the bake's time (the final gather, when there is one) is told apart from
     // the encoding's. Isolation keeps a thread waiting inside one object's bake from picking
     // up another whole object. Failures: the error of the first failing object (in object
-    // order) is rethrown, whatever the scheduling; objects after a known failure are skipped.
+    // order) is rethrown, whatever the scheduling; batches after a failure do not run.
     std::vector<std::vector<std::string>> perObject(objects.size());
-    std::vector<std::exception_ptr> errors(objects.size());
-    std::atomic<size_t> firstError{objects.size()};
-    const ElementField* sh = shField ? &*shField : nullptr;
-    auto forEach = [&](size_t begin, size_t end, const std::function<void(size_t)>& job) {
-        tbb::parallel_for(tbb::blocked_range<size_t>(begin, end, 1), [&](const tbb::blocked_range<size_t>& r) {
-            for (size_t k = r.begin(); k < r.end(); ++k) {
-                if (k > firstError.load() || errors[k]) continue;  // a failed bake is not written
-                try {
-                    tbb::this_task_arena::isolate([&] { job(k); });
-                } catch (...) {
-                    errors[k] = std::current_exception();
-                    size_t current = firstError.load();
-                    while (k < current && !firstError.compare_exchange_weak(current, k)) {
-                    }
-                }
-            }
-        });
-    };
-    // The final gather's budget: full gathers for about kGatherTexels texels in the scene,
-    // shared by the objects in proportion to their area (a scene of many small objects, each
-    // with a lightmap of lightmap_size², would otherwise gather ~70 rays for each of tens of
-    // millions of texels).
-    constexpr double kGatherTexels = 4e6;
-    std::vector<double> objectArea(scene.objects.size(), 0);
-    double totalArea = 0;
-    if (gather)
-        for (uint32_t o = 0; o < scene.objects.size(); ++o) {
-            for (const Face& f : scene.objects[o].faces) objectArea[o] += faceArea(scene.objects[o], f);
-            totalArea += objectArea[o];
-        }
+    const std::vector<double> budget = detail::gatherTexelBudgets(scene, gather);
     // Twice the worker threads: enough to keep them busy, few lightmaps in memory at once.
     const size_t kBatch = 2 * size_t(std::max(1, tbb::this_task_arena::max_concurrency()));
     std::vector<Lightmap> baked(std::min(kBatch, objects.size()));
-    for (size_t begin = 0; begin < objects.size() && firstError.load() == objects.size(); begin += kBatch) {
+    std::vector<size_t> texels(objects.size(), 0), charts(objects.size(), 0), fileTexels(objects.size(), 0);
+    for (size_t begin = 0; begin < objects.size(); begin += kBatch) {
         const size_t end = std::min(objects.size(), begin + kBatch);
         const auto t0 = std::chrono::steady_clock::now();
-        forEach(begin, end, [&](size_t k) {
-            const double texelBudget = totalArea > 0 ? kGatherTexels * objectArea[objects[k]] / totalArea : 0;
-            baked[k - begin] = bakeLightmap(scene, field, sh, objects[k], options, gather, texelBudget);
+        detail::forEachInOrder(begin, end, [&](size_t k) {
+            baked[k - begin] = bakeLightmap(scene, field, sh, objects[k], options, gather, budget[objects[k]]);
+            const Lightmap& lm = baked[k - begin];
+            texels[k] = detail::sampledTexels(lm);
+            charts[k] = size_t(lm.uvs.charts);
+            fileTexels[k] = size_t(lm.width) * size_t(lm.height);
         });
         const auto t1 = std::chrono::steady_clock::now();
-        forEach(begin, end, [&](size_t k) {
-            perObject[k] = writeObjectLightmap(stage, baked[k - begin], sh != nullptr, color, stems[objects[k]], options);
+        detail::forEachInOrder(begin, end, [&](size_t k) {
+            const Lightmap& lm = baked[k - begin];
+            perObject[k] = detail::writeLightmapFiles(stage, lm, sh != nullptr, color, stems[objects[k]], options);
             baked[k - begin] = Lightmap();
         });
         const auto t2 = std::chrono::steady_clock::now();
-        if (timings) {
-            timings->bakeSeconds += std::chrono::duration<double>(t1 - t0).count();
-            timings->writeSeconds += std::chrono::duration<double>(t2 - t1).count();
+        for (size_t k = begin; k < end; ++k) {
+            stats.texels += texels[k];
+            stats.charts += charts[k];
+            stats.fileTexels += fileTexels[k];
+            ++stats.files;
         }
+        stats.bakeSeconds += std::chrono::duration<double>(t1 - t0).count();
+        stats.writeSeconds += std::chrono::duration<double>(t2 - t1).count();
     }
-    if (firstError.load() < objects.size()) std::rethrow_exception(errors[firstError.load()]);
     std::vector<std::string> written;
     for (const auto& files : perObject) written.insert(written.end(), files.begin(), files.end());
     return written;

@@ -113,8 +113,45 @@ Camera defaultCamera(const Scene& scene) {
     return c;
 }
 
+namespace {
+
+// A lightmapped object: its faces (quads as two triangles, corner order kept) with the
+// lightmap UVs, textured with the declared texture of its lightmap file.
+void writeLightmappedMesh(PovWriter& w, const Object& obj, const LightmapBinding& lightmap,
+                          const std::string& texture, bool twoSided) {
+    auto& o = w.out();
+    std::vector<std::array<uint32_t, 3>> tris, uvTris;
+    std::vector<Vec2> uvs;
+    for (size_t f = 0; f < obj.faces.size(); ++f) {
+        const Face& face = obj.faces[f];
+        const uint32_t base = uint32_t(uvs.size());
+        for (int k = 0; k < face.count; ++k) uvs.push_back(lightmap.faceUvs[f][size_t(k)]);
+        for (int k = 1; k + 1 < face.count; ++k) {
+            tris.push_back({face.v[0], face.v[k], face.v[k + 1]});
+            uvTris.push_back({base, base + uint32_t(k), base + uint32_t(k + 1)});
+        }
+    }
+    o << "// object " << povString(obj.name) << "\nmesh2 {\n  vertex_vectors { " << obj.positions.size();
+    for (const Vec3& p : obj.positions) {
+        o << ",\n    ";
+        w.point(p);
+    }
+    o << "\n  }\n  uv_vectors { " << uvs.size();
+    for (const Vec2& t : uvs) o << ",\n    <" << t.u << "," << t.v << ">";
+    o << "\n  }\n  face_indices { " << tris.size();
+    for (const auto& t : tris) o << ",\n    <" << t[0] << "," << t[1] << "," << t[2] << ">";
+    o << "\n  }\n  uv_indices { " << uvTris.size();
+    for (const auto& t : uvTris) o << ",\n    <" << t[0] << "," << t[1] << "," << t[2] << ">";
+    o << "\n  }\n  uv_mapping\n  texture { " << texture << " }\n";
+    if (!twoSided)
+        o << "  interior_texture { pigment { rgb 0 } finish { emission 0 diffuse 0 ambient 0 specular 0 } }\n";
+    o << "}\n\n";
+}
+
+}  // namespace
+
 std::string povBakedScene(const Scene& scene, const Solution& solution, const PovOptions& options,
-                          const RadiosityField* sharedField) {
+                          const RadiosityField* sharedField, const std::vector<LightmapBinding>* lightmaps) {
     options.validate();
     std::optional<RadiosityField> ownField;
     if (!sharedField) ownField.emplace(scene, solution, options.reconstruct);
@@ -126,6 +163,25 @@ std::string povBakedScene(const Scene& scene, const Solution& solution, const Po
       << "background { rgb 0 }\n\n";
     writeCamera(w, scene, options);
 
+    // Lightmapped objects (not subdivision surfaces: their lightmaps lie on the cage) read
+    // their lightmap through one declared texture per file: bilinear (interpolate 2), values
+    // as stored (linear EXR, assumed_gamma 1), shown as emission.
+    std::map<std::string, std::string> textureOf;
+    auto lightmapOf = [&](uint32_t ob) -> const LightmapBinding* {
+        if (!lightmaps || ob >= lightmaps->size() || !scene.objects[ob].levels.empty()) return nullptr;
+        const LightmapBinding& b = (*lightmaps)[ob];
+        return b.file.empty() || b.faceUvs.size() != scene.objects[ob].faces.size() ? nullptr : &b;
+    };
+    for (uint32_t ob = 0; ob < scene.objects.size(); ++ob)
+        if (const LightmapBinding* b = lightmapOf(ob); b && !textureOf.count(b->file)) {
+            const std::string name = "Lightmap" + std::to_string(textureOf.size());
+            textureOf.emplace(b->file, name);
+            o << "#declare " << name << " = texture {\n  uv_mapping pigment { image_map { exr \""
+              << povString(b->file) << "\" interpolate 2 } }\n"
+              << "  finish { emission 1 diffuse 0 ambient 0 specular 0 }\n}\n";
+        }
+    if (!textureOf.empty()) o << "\n";
+
     std::vector<std::vector<uint32_t>> objectElements(scene.objects.size());
     for (uint32_t i = 0; i < solution.elements.size(); ++i)
         objectElements[solution.elements[i].object].push_back(i);
@@ -133,6 +189,10 @@ std::string povBakedScene(const Scene& scene, const Solution& solution, const Po
     for (uint32_t ob = 0; ob < scene.objects.size(); ++ob) {
         if (objectElements[ob].empty()) continue;
         const Object& obj = scene.objects[ob];
+        if (const LightmapBinding* b = lightmapOf(ob)) {
+            writeLightmappedMesh(w, obj, *b, textureOf.at(b->file), scene.materials[obj.material].twoSided);
+            continue;
+        }
         std::vector<Vec3> verts;
         std::vector<Rgb> colours;
         std::vector<std::array<uint32_t, 3>> tris;
@@ -276,8 +336,9 @@ std::string povPhysicalScene(const Scene& scene, const PovOptions& options) {
 }
 
 void writePovScenes(const OutputStage& stage, const Scene& scene, const Solution& solution,
-                    const PovOptions& options, const RadiosityField* field) {
-    stage.writeText("scene.pov", povBakedScene(scene, solution, options, field));
+                    const PovOptions& options, const RadiosityField* field,
+                    const std::vector<LightmapBinding>* lightmaps) {
+    stage.writeText("scene.pov", povBakedScene(scene, solution, options, field, lightmaps));
     stage.writeText("scene_physical.pov", povPhysicalScene(scene, options));
 }
 

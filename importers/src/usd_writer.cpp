@@ -22,6 +22,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <map>
 #include <set>
 #include <sstream>
@@ -159,8 +160,8 @@ void writeUvs(std::ostringstream& out, const std::string& in, const std::vector<
     out << "\n";
 }
 
-/// primvars:st (faceVarying, indexed) from per-corner UV values; equal values share an index.
-void writeUvValues(std::ostringstream& out, const std::string& in,
+/// primvars:<name> (faceVarying, indexed) from per-corner UV values; equal values share an index.
+void writeUvValues(std::ostringstream& out, const std::string& in, const std::string& name,
                    const std::vector<std::vector<Vec2>>& corners) {
     std::map<std::pair<double, double>, uint32_t> compact;
     std::vector<Vec2> used;
@@ -171,12 +172,12 @@ void writeUvValues(std::ostringstream& out, const std::string& in,
             if (inserted) used.push_back(uv);
             indices.push_back(it->second);
         }
-    out << in << "texCoord2f[] primvars:st = ";
+    out << in << "texCoord2f[] primvars:" << name << " = ";
     writeArray(out, in, used.size(), 6, [&](std::ostringstream& o, size_t i) {
         o << "(" << num(used[i].u) << ", " << num(used[i].v) << ")";
     });
     out << " (\n" << in << "    interpolation = \"faceVarying\"\n" << in << ")\n";
-    out << in << "int[] primvars:st:indices = ";
+    out << in << "int[] primvars:" << name << ":indices = ";
     writeArray(out, in, indices.size(), 24, [&](std::ostringstream& o, size_t i) { o << indices[i]; });
     out << "\n";
 }
@@ -211,7 +212,7 @@ bool writeMesh(std::ostringstream& out, const Object& o, const std::string& prim
             extraUvsFit = polygons.vertices == o.subdivision->cageFaces;
         }
     } else {
-        polygons = polygonsOf(o.faces, !o.uvs.empty() && !extraUvs, extraUvs);
+        polygons = polygonsOf(o.faces, !o.uvs.empty(), extraUvs);
     }
     const bool bindLightmap = extraUvsFit && !lightmapPath.empty();
 
@@ -261,7 +262,7 @@ bool writeMesh(std::ostringstream& out, const Object& o, const std::string& prim
             out << "\n";
         }
         if (extraUvs) {
-            if (extraUvsFit) writeUvValues(out, in, polygons.uvValues);
+            if (extraUvsFit) writeUvValues(out, in, "st1", polygons.uvValues);
         } else if (withUvs) {
             // The cage corners' UVs are those of the level-0 faces (a fan per n-gon).
             const Polygons roots = polygonsOf(o.faces, true);
@@ -272,8 +273,8 @@ bool writeMesh(std::ostringstream& out, const Object& o, const std::string& prim
         writePoints(out, in, o.positions);
         writeTopology(out, in, polygons.vertices);
         out << in << "uniform token subdivisionScheme = \"none\"\n";
-        if (extraUvs) writeUvValues(out, in, polygons.uvValues);
-        else if (withUvs) writeUvs(out, in, o.uvs, polygons.uvs);
+        if (withUvs) writeUvs(out, in, o.uvs, polygons.uvs);
+        if (extraUvs) writeUvValues(out, in, "st1", polygons.uvValues);
     }
     out << "    }\n";
     return bindLightmap;
@@ -304,7 +305,7 @@ void writeLightmapMaterial(std::ostringstream& out, const std::string& primName,
         << "            }\n\n"
         << "            def Shader \"PrimvarSt\"\n            {\n"
         << in << "uniform token info:id = \"UsdPrimvarReader_float2\"\n"
-        << in << "string inputs:varname = \"st\"\n"
+        << in << "string inputs:varname = \"st1\"\n"
         << in << "float2 outputs:result\n"
         << "            }\n        }\n";
 }
@@ -415,7 +416,11 @@ std::string writeUsda(const Scene& scene, const UsdExtras* extras) {
         materialPrims.push_back(materialNames.make(m.name));
         materialPaths.push_back("/World/Looks/" + materialPrims.back());
     }
+    // One lightmap Material per file (an atlas page is shared by the meshes on it), named
+    // after the file.
     std::vector<std::pair<std::string, std::string>> lightmapMaterials;  // prim name, file
+    std::map<std::string, std::string> lightmapMaterialOf;               // file -> prim name
+    Names lightmapNames({});
     for (size_t i = 0; i < scene.objects.size(); ++i) {
         const Object& o = scene.objects[i];
         const bool hasFaces = o.subdivision ? !o.subdivision->cageFaces.empty() : !o.faces.empty();
@@ -426,11 +431,18 @@ std::string writeUsda(const Scene& scene, const UsdExtras* extras) {
         const bool bound = o.material < scene.materials.size();
         const std::string primName = objectNames.make(o.name);
         const UsdObjectExtras* extra = extraOf(i);
-        const std::string lightmapPath =
-            extra && !extra->lightmapFile.empty() ? "/World/Lightmaps/" + primName : std::string();
+        std::string lightmapPrim;
+        if (extra && !extra->lightmapFile.empty()) {
+            auto it = lightmapMaterialOf.find(extra->lightmapFile);
+            lightmapPrim = it != lightmapMaterialOf.end()
+                               ? it->second
+                               : lightmapNames.make(std::filesystem::path(extra->lightmapFile).stem().string());
+        }
+        const std::string lightmapPath = lightmapPrim.empty() ? std::string() : "/World/Lightmaps/" + lightmapPrim;
         if (writeMesh(out, o, primName, bound ? &scene.materials[o.material] : nullptr,
-                      bound ? materialPaths[o.material] : std::string(), extra, lightmapPath))
-            lightmapMaterials.emplace_back(primName, extra->lightmapFile);
+                      bound ? materialPaths[o.material] : std::string(), extra, lightmapPath) &&
+            lightmapMaterialOf.emplace(extra->lightmapFile, lightmapPrim).second)
+            lightmapMaterials.emplace_back(lightmapPrim, extra->lightmapFile);
     }
     if (!scene.materials.empty()) {
         out << "\n    def Scope \"Looks\"\n    {";

@@ -70,6 +70,7 @@ TEST(Lightmap, TexelAreaWeightedMeanMatchesObjectRadiance) {
     const test::RoomScene room = test::makeRoom();
     const RadiosityField field(room.scene, room.solution);
     io::LightmapOptions options;
+    options.layout = io::LightmapLayout::PerObject;
     options.maxSize = 128;
     for (uint32_t o = 0; o < room.scene.objects.size(); ++o) {
         const io::Lightmap lm = io::bakeLightmap(room.scene, field, nullptr, o, options);
@@ -107,6 +108,7 @@ TEST(Lightmap, DilationFillsThePaddingAndNoTexelIsNegativeOrNaN) {
     test::finish(s, scene);
     const RadiosityField field(scene, s);
     io::LightmapOptions options;
+    options.layout = io::LightmapLayout::PerObject;
     options.texelsPerUnit = 20;
     options.padding = 3;
     options.dilation = 3;
@@ -141,6 +143,7 @@ TEST(Lightmap, TexelSamplesAreWhatTheBakeEvaluates) {
     const test::RoomScene room = test::makeRoom();
     const RadiosityField field(room.scene, room.solution);
     io::LightmapOptions options;
+    options.layout = io::LightmapLayout::PerObject;
     options.maxSize = 64;
     for (uint32_t o = 0; o < room.scene.objects.size(); ++o) {
         const Object& obj = room.scene.objects[o];
@@ -194,6 +197,7 @@ TEST(Lightmap, NoLightLeaksAcrossCharts) {
     test::finish(s, scene);
     const RadiosityField field(scene, s);
     io::LightmapOptions options;
+    options.layout = io::LightmapLayout::PerObject;
     options.maxSize = 64;
     const io::Lightmap lm = io::bakeLightmap(scene, field, nullptr, l, options);
     for (size_t i = 0; i < lm.state.size(); ++i) {
@@ -209,6 +213,7 @@ TEST(Lightmap, NoLightLeaksAcrossCharts) {
 TEST(Lightmap, ExrAttributesChannelsAndPreview) {
     const test::RoomScene room = test::makeRoom();
     io::LightmapOptions options;
+    options.layout = io::LightmapLayout::PerObject;
     options.maxSize = 32;
     const fs::path half = writeAll(room.scene, room.solution, options, "half");
     const auto stems = io::lightmapFileStems(room.scene);
@@ -248,6 +253,7 @@ TEST(Lightmap, ExrAttributesChannelsAndPreview) {
 TEST(Lightmap, AcescgConvertsBackToRec709) {
     const test::RoomScene room = test::makeRoom();
     io::LightmapOptions options;
+    options.layout = io::LightmapLayout::PerObject;
     options.maxSize = 32;
     options.preview = false;
     options.halfFloat = false;
@@ -305,6 +311,7 @@ TEST(Lightmap, DirectionalSh1Normalisation) {
     EXPECT_NEAR(y[2], y1 * d.z, 1e-12);
     EXPECT_NEAR(y[3], y1 * d.x, 1e-12);
     io::LightmapOptions options;
+    options.layout = io::LightmapLayout::PerObject;
     options.maxSize = 16;
     options.halfFloat = false;
     options.preview = false;
@@ -357,6 +364,7 @@ TEST(Lightmap, UsesInputUvs) {
     test::addLeaves(s, scene, q, 0, test::uniformGrid(4), [](const Vec3& p) { return Rgb{1 + p.x, 1, 1}; });
     test::finish(s, scene);
     io::LightmapOptions options;
+    options.layout = io::LightmapLayout::PerObject;
     options.texelsPerUnit = 10;
     const io::LightmapUvs uvs = io::lightmapUvs(scene, q, options);
     EXPECT_TRUE(uvs.fromInput);
@@ -391,6 +399,7 @@ void expectLightmapError(const io::LightmapOptions& options, const Solution& s, 
 TEST(Lightmap, ErrorsNameTheProblem) {
     const test::RoomScene room = test::makeRoom();
     io::LightmapOptions options;
+    options.layout = io::LightmapLayout::PerObject;
     options.colorSpace = "no_such_space";
     expectLightmapError(options, room.solution, room.scene, "no colour space \"no_such_space\"");
     options.colorSpace = "srgb_display";
@@ -417,6 +426,7 @@ std::string fileBytes(const fs::path& file) {
 TEST(Lightmap, FilesAreByteIdenticalAcrossThreadCountsAndErrorsComeInObjectOrder) {
     const test::RoomScene room = test::makeRoom();
     io::LightmapOptions options;
+    options.layout = io::LightmapLayout::PerObject;
     options.maxSize = 48;
     options.directionalSh1 = false;
     fs::path one, all;

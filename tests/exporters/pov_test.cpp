@@ -12,6 +12,8 @@
 #include <fstream>
 
 #include "dirclust/error.h"
+#include "dirclust/io/lightmap.h"
+#include "dirclust/io/output_stage.h"
 #include "dirclust/render.h"
 #include "solution_fixtures.h"
 
@@ -23,11 +25,13 @@ namespace {
 bool havePovray() { return std::system("povray --version >/dev/null 2>&1") == 0; }
 
 // Renders `pov` (text) with POV-Ray into a linear EXR; returns false with `log` on failure.
+// `assets`, when given, is a directory whose lightmaps/ folder is copied beside the scene.
 bool renderPov(const std::string& pov, const std::string& tag, int w, int h, const std::string& extra,
-               std::vector<float>& rgb, std::string& log) {
+               std::vector<float>& rgb, std::string& log, const fs::path& assets = {}) {
     const fs::path dir = fs::temp_directory_path() / ("dirclust_pov_test_" + tag);
     fs::remove_all(dir);
     fs::create_directories(dir);
+    if (!assets.empty()) fs::copy(assets / "lightmaps", dir / "lightmaps", fs::copy_options::recursive);
     std::ofstream(dir / "scene.pov") << pov;
     const std::string cmd = "cd '" + dir.string() + "' && timeout 120 povray +Iscene.pov +Oout.exr +FE +W" +
                             std::to_string(w) + " +H" + std::to_string(h) + " -D -V -GA " + extra +
@@ -103,6 +107,72 @@ TEST(Pov, BakedSceneMatchesRenderSolution) {
     const size_t left = size_t(h / 2 * w + 2) * 3, right = size_t(h / 2 * w + w - 3) * 3;
     EXPECT_GT(pov[left], pov[left + 1]);
     EXPECT_GT(pov[right + 1], pov[right]);
+}
+
+// Relative RMS of `a` against `b` over pixels more than two pixels from an emitter of
+// `mask` (DESIGN 5's image comparison); `used` receives the pixel count.
+double rmsAwayFromEmitters(const std::vector<float>& a, const Image& b, int w, int h, int& used) {
+    double sq = 0, norm = 0;
+    used = 0;
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            bool nearEmitter = false;
+            for (int dy = -2; dy <= 2; ++dy)
+                for (int dx = -2; dx <= 2; ++dx) {
+                    const int xx = x + dx, yy = y + dy;
+                    if (xx >= 0 && yy >= 0 && xx < w && yy < h && b.emitterMask[size_t(yy * w + xx)]) nearEmitter = true;
+                }
+            if (nearEmitter) continue;
+            ++used;
+            for (int c = 0; c < 3; ++c) {
+                const size_t i = size_t(y * w + x) * 3 + size_t(c);
+                sq += double(a[i] - b.rgb[i]) * (a[i] - b.rgb[i]);
+                norm += double(b.rgb[i]) * b.rgb[i];
+            }
+        }
+    return std::sqrt(sq / norm);
+}
+
+// scene.pov textured with the atlas pages (uv_mapping image_map, bilinear) renders like
+// renderSolution within 2%: checks the page UVs (scale-offset, v up), the page files and
+// POV-Ray's reading of the EXR values, end to end. The lightmap samples the same smooth
+// field at texel centres, so the difference is the bilinear interpolation of texels
+// (second order in the texel size, about 1/60 of a wall here).
+TEST(Pov, LightmappedSceneMatchesRenderSolution) {
+    if (!havePovray()) GTEST_SKIP() << "povray is not installed; skipping the POV-Ray cross-check";
+    const test::RoomScene room = test::makeRoom();
+    const int w = 64, h = 64;
+    const fs::path dir = fs::temp_directory_path() / "dirclust_pov_test_atlas_assets";
+    fs::remove_all(dir);
+    io::LightmapOptions lightmaps;
+    lightmaps.targetTexels = 100000;
+    lightmaps.preview = false;
+    io::LightmapStats stats;
+    std::vector<std::string> files;
+    {
+        io::OutputStage stage(dir);
+        files = io::writeLightmaps(stage, room.scene, room.solution, lightmaps, nullptr, nullptr, &stats);
+        stage.commit();
+    }
+    const std::vector<io::LightmapBinding> bindings = io::lightmapBindings(room.scene, lightmaps, files, stats.layout);
+    io::PovOptions options;
+    options.width = w;
+    options.height = h;
+    const std::string text = io::povBakedScene(room.scene, room.solution, options, nullptr, &bindings);
+    ASSERT_NE(text.find("image_map { exr \"lightmaps/atlas0.exr\" interpolate 2 }"), std::string::npos);
+    ASSERT_NE(text.find("uv_vectors"), std::string::npos);
+    std::vector<float> pov;
+    std::string log;
+    ASSERT_TRUE(renderPov(text, "atlas", w, h, "+A0.0 +AM1 +R6", pov, log, dir)) << log;
+    RenderOptions ro;
+    ro.samplesPerAxis = 8;
+    const Image ours = renderSolution(room.scene, room.solution, *room.scene.camera, w, h, ro);
+    int used = 0;
+    const double rms = rmsAwayFromEmitters(pov, ours, w, h, used);
+    ASSERT_GT(used, w * h / 2);
+    EXPECT_LT(rms, 0.02) << "relative RMS over " << used << " pixels";
+    std::printf("lightmapped scene.pov vs renderSolution: relative RMS %.4f over %d pixels\n", rms, used);
+    fs::remove_all(dir);
 }
 
 TEST(Pov, PhysicalSceneRendersWithoutErrors) {

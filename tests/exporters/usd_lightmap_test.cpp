@@ -90,21 +90,23 @@ TEST(VertexRadiance, LinearFieldGivesBOverPiAtEveryVertex) {
 
 TEST(UsdLightmaps, WritesTextureNetworkStAndDisplayColor) {
     const test::RoomScene room = test::makeRoom();
-    const LightmapOptions options;
+    LightmapOptions options;
+    options.layout = LightmapLayout::PerObject;
     std::vector<std::string> files;
     for (size_t o = 0; o < room.scene.objects.size(); ++o)
         files.push_back("lightmaps/" + lightmapFileStems(room.scene)[o] + ".exr");
-    const UsdExtras extras = cli::usdLightmapExtras(room.scene, room.solution, options, files);
+    const UsdExtras extras =
+        cli::usdLightmapExtras(room.scene, room.solution, options, lightmapBindings(room.scene, options, files, {}));
     const std::string text = writeUsda(room.scene, &extras);
     for (const char* expected :
          {"def Scope \"Lightmaps\"", "uniform token info:id = \"UsdUVTexture\"",
           "asset inputs:file = @lightmaps/left_wall.exr@", "asset inputs:file = @lightmaps/right_wall.exr@",
           "token inputs:sourceColorSpace = \"raw\"", "uniform token info:id = \"UsdPrimvarReader_float2\"",
-          "string inputs:varname = \"st\"",
+          "string inputs:varname = \"st1\"",
           "float2 inputs:st.connect = </World/Lightmaps/left_wall/PrimvarSt.outputs:result>",
           "color3f inputs:emissiveColor.connect = </World/Lightmaps/left_wall/Lightmap.outputs:rgb>",
           "rel material:binding = </World/Lightmaps/left_wall>",
-          "custom rel dirclust:physicalMaterial = </World/Looks/red>", "texCoord2f[] primvars:st = ",
+          "custom rel dirclust:physicalMaterial = </World/Looks/red>", "texCoord2f[] primvars:st1 = ",
           "color3f[] primvars:displayColor = ", "interpolation = \"vertex\""})
         EXPECT_NE(text.find(expected), std::string::npos) << expected << "\n" << text.substr(0, 3000);
     // Without extras, nothing of this is written.
@@ -112,7 +114,8 @@ TEST(UsdLightmaps, WritesTextureNetworkStAndDisplayColor) {
     EXPECT_EQ(plain.find("Lightmaps"), std::string::npos);
     EXPECT_EQ(plain.find("displayColor"), std::string::npos);
     // An object whose lightmap was not written binds its physical material.
-    const UsdExtras some = cli::usdLightmapExtras(room.scene, room.solution, options, {files[0]});
+    const UsdExtras some =
+        cli::usdLightmapExtras(room.scene, room.solution, options, lightmapBindings(room.scene, options, {files[0]}, {}));
     const std::string partial = writeUsda(room.scene, &some);
     EXPECT_NE(partial.find("rel material:binding = </World/Lightmaps/floor>"), std::string::npos);
     EXPECT_NE(partial.find("rel material:binding = </World/Looks/red>"), std::string::npos);
@@ -189,7 +192,7 @@ TEST(UsdLightmaps, SubdivisionCageKeepsItsFacesWhenUvsDoNotFit) {
         }
     }
     const std::string fitted = writeUsda(scene, &extras);
-    EXPECT_NE(fitted.find("int[] primvars:st:indices = [0, 1, 2, 3, 4]"), std::string::npos) << fitted;
+    EXPECT_NE(fitted.find("int[] primvars:st1:indices = [0, 1, 2, 3, 4]"), std::string::npos) << fitted;
     EXPECT_NE(fitted.find("rel material:binding = </World/Lightmaps/tent>"), std::string::npos) << fitted;
 }
 
@@ -224,15 +227,18 @@ TEST(UsdLightmaps, ThreeJsFindsEveryLightmapOfASolvedScene) {
     const Solution solution = solver.solution();
 
     const fs::path dir = freshDir("dirclust_usd_lightmaps");
+    // The default layout: one atlas page shared by the three meshes, read through st1.
     LightmapOptions options;
-    options.maxSize = 64;
+    options.targetTexels = 20000;
     options.preview = false;
     OutputStage stage(dir);
-    const std::vector<std::string> lightmaps = writeLightmaps(stage, scene, solution, options);
-    const UsdExtras extras = cli::usdLightmapExtras(scene, solution, options, lightmaps);
+    LightmapStats stats;
+    const std::vector<std::string> lightmaps = writeLightmaps(stage, scene, solution, options, nullptr, nullptr, &stats);
+    const UsdExtras extras =
+        cli::usdLightmapExtras(scene, solution, options, lightmapBindings(scene, options, lightmaps, stats.layout));
     stage.writeText("scene.usda", writeUsda(scene, &extras));
     stage.commit();
-    ASSERT_EQ(lightmaps.size(), 3u);
+    ASSERT_EQ(lightmaps, (std::vector<std::string>{"lightmaps/atlas0.exr", "lightmaps/atlas.json"}));
 
     int status = 0;
     const std::string output = runNode("check_lightmaps.mjs", dir / "scene.usda", status);
@@ -246,11 +252,12 @@ TEST(UsdLightmaps, ThreeJsFindsEveryLightmapOfASolvedScene) {
         const std::string name = m.at("name");
         ASSERT_TRUE(expected.count(name)) << name;
         EXPECT_EQ(m.at("vertices").get<size_t>(), expected.at(name).first) << name;
-        ASSERT_FALSE(m.at("uvs").is_null()) << name << ": no uv attribute";
-        EXPECT_EQ(m.at("uvs").get<size_t>(), m.at("vertices").get<size_t>()) << name;
+        ASSERT_FALSE(m.at("uvs1").is_null()) << name << ": no uv1 attribute (primvars:st1)";
+        EXPECT_EQ(m.at("uvs1").get<size_t>(), m.at("vertices").get<size_t>()) << name;
         ASSERT_FALSE(m.at("emissiveMap").is_null()) << name << ": no lightmap texture";
+        EXPECT_EQ(m.at("emissiveChannel"), 1) << name << ": the lightmap must read uv1";
         const fs::path texture = m.at("emissiveMap").get<std::string>();
-        EXPECT_EQ(texture.lexically_normal(), (dir / "lightmaps" / (name + ".exr")).lexically_normal()) << name;
+        EXPECT_EQ(texture.lexically_normal(), (dir / "lightmaps" / "atlas0.exr").lexically_normal()) << name;
         EXPECT_TRUE(fs::exists(texture)) << texture;
         EXPECT_TRUE(m.at("map").is_null()) << name << ": the lightmap is emission, not albedo";
     }

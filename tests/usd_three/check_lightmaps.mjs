@@ -1,8 +1,9 @@
 // Loads a lightmapped .usda (a solve's scene.usda) with three.js's USDLoader under Node
 // and prints, as JSON on stdout, what a viewer would use:
-//   {"meshes": [{"name", "vertices", "uvs", "emissiveMap", "map"}, ...],
+//   {"meshes": [{"name", "vertices", "uvs", "uvs1", "emissiveMap", "emissiveChannel", "map"}, ...],
 //    "prims": [{"path", "points", "displayColors", "displayColorInterpolation"}, ...]}
-// "vertices" and "uvs" are the position and uv attribute counts (three.js de-indexes),
+// "vertices", "uvs" and "uvs1" are the position, uv (primvars:st) and uv1 (primvars:st1)
+// attribute counts (three.js de-indexes), "emissiveChannel" the UV set the emissive map reads,
 // "emissiveMap"/"map" the URL three.js asked its image loader for (null: no texture),
 // resolved against the .usda's directory. Image loading is stubbed (Node has no DOM): the
 // URL is recorded, not fetched. "prims" comes from three.js's USDA parser: each Mesh
@@ -50,12 +51,15 @@ group.traverse((object) => {
 	if (!object.isMesh) return;
 	const position = object.geometry.getAttribute('position');
 	const uv = object.geometry.getAttribute('uv');
+	const uv1 = object.geometry.getAttribute('uv1');
 	const material = Array.isArray(object.material) ? object.material[0] : object.material;
 	meshes.push({
 		name: object.name,
 		vertices: position ? position.count : 0,
 		uvs: uv ? uv.count : null,
+		uvs1: uv1 ? uv1.count : null,
 		emissiveMap: material ? textureUrl(material.emissiveMap) : null,
+		emissiveChannel: material && material.emissiveMap ? material.emissiveMap.channel : null,
 		map: material ? textureUrl(material.map) : null,
 	});
 });

@@ -611,6 +611,7 @@ using dirclust::validate::runLightmapReference;
 
 io::LightmapOptions smallLayout(int size) {
     io::LightmapOptions layout;
+    layout.layout = io::LightmapLayout::PerObject;
     layout.maxSize = size;
     layout.texelsPerUnit = 0;
     layout.padding = 2;
@@ -769,7 +770,7 @@ TEST(Reference, LightmapCommandLine) {
     const std::string solve = (dir / "solve").string();
     const CommandResult solved =
         runCommand("-q solve " + (dir / "scene.json").string() + " --out " + solve +
-                   " --lightmap-size 32 --final-gather off");
+                   " --lightmaps per-object --lightmap-size 32 --final-gather off");
     ASSERT_EQ(solved.status, 0) << solved.output;
 
     // The solve's report.json records its layout, which the reference follows; a layout
@@ -864,5 +865,57 @@ TEST(Reference, LightmapCommandLine) {
     EXPECT_NE(alone.output.find("--samples-per-texel needs --lightmaps"), std::string::npos)
         << alone.output;
     EXPECT_FALSE(fs::exists(dir / "bad"));
+    fs::remove_all(dir);
+}
+
+// The atlas (solve's default layout): the reference traces each object's rectangle at the
+// atlas's density and writes it per object; compare finds it in the solve's pages through
+// lightmaps/atlas.json. The receiver of the parallel squares (final gather on) agrees with
+// the reference within its noise plus the gather's own (a few percent per texel at 64
+// paths per texel on both sides).
+TEST(Reference, LightmapsOfAnAtlasAreComparedObjectByObject) {
+    namespace fs = std::filesystem;
+    const fs::path dir = fs::temp_directory_path() / ("dirclust_reference_atlas_" + std::to_string(::getpid()));
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    std::ofstream(dir / "scene.json") << R"({
+  "format": "dirclust-scene/1",
+  "materials": {"lamp": {"reflectance": [0, 0, 0], "emission": [0.3183098861837907, 0.3183098861837907, 0.3183098861837907]},
+                "white": {"reflectance": [1, 1, 1]}},
+  "objects": [
+    {"name": "emitter", "material": "lamp", "quad": [[0,0,0],[1,0,0],[1,1,0],[0,1,0]]},
+    {"name": "receiver", "material": "white", "quad": [[0,0,1],[0,1,1],[1,1,1],[1,0,1]]}
+  ]
+})";
+    const std::string solve = (dir / "solve").string();
+    const CommandResult solved = runCommand("-q solve " + (dir / "scene.json").string() + " --out " + solve +
+                                            " --texel-density 20 --previews none");
+    ASSERT_EQ(solved.status, 0) << solved.output;
+    ASSERT_TRUE(fs::exists(dir / "solve/lightmaps/atlas.json"));
+    ASSERT_TRUE(fs::exists(dir / "solve/lightmaps/atlas0.exr"));
+    EXPECT_FALSE(fs::exists(dir / "solve/lightmaps/atlas0.png"));
+    const nlohmann::json solveReport = nlohmann::json::parse(readText(dir / "solve/report.json"));
+    EXPECT_EQ(solveReport["lightmaps"]["layout"], "atlas");
+    EXPECT_EQ(solveReport["lightmaps"]["pages"], 1);
+    EXPECT_EQ(solveReport["lightmaps"]["charts"], 2);
+    EXPECT_EQ(solveReport["lightmaps"]["texels_per_unit"], 20.0);
+
+    for (const auto& [run, seed] : {std::pair{"ref1", "1"}, std::pair{"ref2", "2"}}) {
+        const CommandResult r = runCommand("-q reference " + solve + " --lightmaps --samples-per-texel 64 --seed " +
+                                           seed + " --out " + (dir / run).string());
+        ASSERT_EQ(r.status, 0) << r.output;
+    }
+    const nlohmann::json report = nlohmann::json::parse(readText(dir / "ref1/report.json"));
+    EXPECT_EQ(report["lightmaps"]["layout"], "atlas");
+    ASSERT_EQ(report["objects"].size(), 2u);
+    EXPECT_EQ(report["objects"][1]["index"], 1);
+    const CommandResult compared =
+        runCommand("compare " + solve + " " + (dir / "ref1").string() + " --reference2 " + (dir / "ref2").string());
+    ASSERT_EQ(compared.status, 0) << compared.output;
+    const nlohmann::json doc = nlohmann::json::parse(compared.output);
+    const nlohmann::json& lightmaps = doc["lightmaps"];
+    EXPECT_EQ(lightmaps["texels"].get<size_t>(), report["texels"].get<size_t>());
+    const double error = lightmaps["all_but_emitters"]["rel_rms_noise_removed"].get<double>();
+    EXPECT_LT(error, 0.05) << compared.output;
     fs::remove_all(dir);
 }

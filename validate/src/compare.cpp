@@ -5,12 +5,14 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 
 #include "dirclust/error.h"
 #include "dirclust/io/exr_image.h"
+#include "dirclust/io/lightmap.h"
 
 namespace dirclust::validate {
 
@@ -125,10 +127,15 @@ std::string chromaticityText(const std::array<float, 8>& c) {
     return s.str();
 }
 
-/// Reference lightmaps' emitter flags by file name, from report.json "objects"
-/// [{"file": "lightmaps/NAME.exr", "emitter": bool}] (written by reference --lightmaps).
-std::map<std::string, bool> emitterFlags(const std::filesystem::path& reportPath) {
-    std::map<std::string, bool> flags;
+/// What a reference lightmap's report.json entry says of it: "objects"
+/// [{"file": "lightmaps/NAME.exr", "emitter": bool, "index": n}] (reference --lightmaps).
+struct ReferenceEntry {
+    std::optional<bool> emitter;
+    std::optional<uint32_t> index;  ///< Scene::objects entry
+};
+
+std::map<std::string, ReferenceEntry> referenceEntries(const std::filesystem::path& reportPath) {
+    std::map<std::string, ReferenceEntry> flags;
     std::ifstream in(reportPath, std::ios::binary);
     if (!in) return flags;
     nlohmann::json doc;
@@ -138,12 +145,25 @@ std::map<std::string, bool> emitterFlags(const std::filesystem::path& reportPath
         return flags;  // readReport has reported it already
     }
     if (!doc.is_object() || !doc.contains("objects") || !doc["objects"].is_array()) return flags;
-    for (const nlohmann::json& o : doc["objects"])
-        if (o.is_object() && o.contains("file") && o["file"].is_string() &&
-            o.contains("emitter") && o["emitter"].is_boolean())
-            flags[std::filesystem::path(o["file"].get<std::string>()).filename().string()] =
-                o["emitter"].get<bool>();
+    for (const nlohmann::json& o : doc["objects"]) {
+        if (!o.is_object() || !o.contains("file") || !o["file"].is_string()) continue;
+        ReferenceEntry& e = flags[std::filesystem::path(o["file"].get<std::string>()).filename().string()];
+        if (o.contains("emitter") && o["emitter"].is_boolean()) e.emitter = o["emitter"].get<bool>();
+        if (o.contains("index") && o["index"].is_number_unsigned()) e.index = o["index"].get<uint32_t>();
+    }
     return flags;
+}
+
+/// The rectangle of a solve's atlas page that holds one object's lightmap.
+io::ExrRgbImage cropPage(const io::ExrRgbImage& page, const io::AtlasManifest::Object& o) {
+    io::ExrRgbImage out;
+    out.width = o.width;
+    out.height = o.height;
+    out.rgb.resize(size_t(o.width) * size_t(o.height) * 3);
+    for (int y = 0; y < o.height; ++y)
+        std::copy_n(page.rgb.begin() + ptrdiff_t((size_t(o.y + y) * size_t(page.width) + size_t(o.x)) * 3),
+                    size_t(o.width) * 3, out.rgb.begin() + ptrdiff_t(size_t(y) * size_t(o.width) * 3));
+    return out;
 }
 
 std::vector<std::string> exrFiles(const std::filesystem::path& dir) {
@@ -175,21 +195,55 @@ std::optional<LightmapComparison> compareLightmaps(const std::filesystem::path& 
             throw Error((dirB / names[k]).string() + ": EXR image has no channel 'area', while " +
                         std::to_string(withArea) + " other lightmaps in " + dirB.string() +
                         " have one (a reference lightmap holds its texel areas)");
-    const std::map<std::string, bool> emitters = emitterFlags(b / "report.json");
+    const std::map<std::string, ReferenceEntry> entries = referenceEntries(b / "report.json");
+    // A solve with an atlas (lightmaps/atlas.json) holds each object's lightmap in a
+    // rectangle of a page: the reference's object index finds it there.
+    const std::filesystem::path manifestPath = dirA / "atlas.json";
+    std::optional<io::AtlasManifest> manifest;
+    if (std::filesystem::exists(manifestPath)) manifest = io::readAtlasManifest(manifestPath);
+    std::map<std::string, io::ExrRgbImage> pages;
 
     LightmapComparison result;
     ErrorSums all, others;
     bool knowEmitters = true;
     for (size_t k = 0; k < names.size(); ++k) {
-        const std::filesystem::path fileA = dirA / names[k], fileB = dirB / names[k],
-                                    fileC = dirC / names[k];
+        std::filesystem::path fileA = dirA / names[k];
+        const std::filesystem::path fileB = dirB / names[k], fileC = dirC / names[k];
+        const auto entry = entries.find(names[k]);
+        const io::AtlasManifest::Object* rect = nullptr;
+        if (manifest) {
+            if (entry == entries.end() || !entry->second.index)
+                throw Error(fileB.string() + ": " + (b / "report.json").string() +
+                            " gives no object index for it, which " + manifestPath.string() +
+                            " needs (make the reference again with this version of reference --lightmaps)");
+            for (const io::AtlasManifest::Object& o : manifest->objects)
+                if (o.index == *entry->second.index) rect = &o;
+            if (!rect)
+                throw Error(fileB.string() + " has no counterpart: " + manifestPath.string() +
+                            " has no object with index " + std::to_string(*entry->second.index));
+            fileA = a / manifest->pages[size_t(rect->page)].file;
+        }
         if (!std::filesystem::exists(fileA))
             throw Error(fileB.string() + " has no counterpart: " + fileA.string() +
                         " does not exist");
         if (!c.empty() && !std::filesystem::exists(fileC))
             throw Error(fileB.string() + " has no counterpart in the second reference: " +
                         fileC.string() + " does not exist");
-        const io::ExrRgbImage ia = io::readExrRgb(fileA), ib = io::readExrRgb(fileB);
+        io::ExrRgbImage ia;
+        if (rect) {
+            auto page = pages.find(fileA.string());
+            if (page == pages.end()) page = pages.emplace(fileA.string(), io::readExrRgb(fileA)).first;
+            const io::ExrRgbImage& pa = page->second;
+            if (pa.width != manifest->pages[size_t(rect->page)].width ||
+                pa.height != manifest->pages[size_t(rect->page)].height)
+                throw Error(fileA.string() + " is " + size(pa) + " but " + manifestPath.string() + " says " +
+                            std::to_string(manifest->pages[size_t(rect->page)].width) + "x" +
+                            std::to_string(manifest->pages[size_t(rect->page)].height));
+            ia = cropPage(pa, *rect);
+        } else {
+            ia = io::readExrRgb(fileA);
+        }
+        const io::ExrRgbImage ib = io::readExrRgb(fileB);
         std::optional<io::ExrRgbImage> ic;
         if (!c.empty()) ic = io::readExrRgb(fileC);
         if (ia.width != ib.width || ia.height != ib.height)
@@ -210,15 +264,14 @@ std::optional<LightmapComparison> compareLightmaps(const std::filesystem::path& 
                                 "--color-space lin_rec709 to compare with a reference)");
         ErrorSums sums;
         sums.add(ia.rgb, ib.rgb, ic ? &ic->rgb : nullptr, areas[k], 3);
-        const auto flag = emitters.find(names[k]);
         LightmapObjectComparison object;
         object.name = std::filesystem::path(names[k]).stem().string();
         object.error = sums.estimate();
-        if (flag == emitters.end()) {
+        if (entry == entries.end() || !entry->second.emitter) {
             knowEmitters = false;
         } else {
-            object.emitter = flag->second;
-            if (!flag->second) others.add(sums);
+            object.emitter = *entry->second.emitter;
+            if (!object.emitter) others.add(sums);
         }
         all.add(sums);
         result.objects.push_back(object);
@@ -226,9 +279,10 @@ std::optional<LightmapComparison> compareLightmaps(const std::filesystem::path& 
     result.all = all.estimate();
     if (knowEmitters) result.allButEmitters = others.estimate();
     const std::set<std::string> inB(names.begin(), names.end());
-    for (const std::string& name : exrFiles(dirA))
-        if (!inB.count(name))
-            result.notInReference.push_back(std::filesystem::path(name).stem().string());
+    if (!manifest)
+        for (const std::string& name : exrFiles(dirA))
+            if (!inB.count(name))
+                result.notInReference.push_back(std::filesystem::path(name).stem().string());
     return result;
 }
 

@@ -784,10 +784,16 @@ LightmapReferenceResult runLightmapReference(const Scene& scene,
     };
     LightmapReferenceResult result;
     std::vector<Task> tasks;
+    // The atlas gives every object its texels at the atlas's density (lowered where it did
+    // not fit a page), the per-object layout its own.
+    std::optional<io::AtlasLayout> atlas;
+    if (lightmaps.layout == io::LightmapLayout::Atlas) atlas = io::layoutAtlas(scene, lightmaps);
     for (uint32_t o = 0; o < scene.objects.size(); ++o) {
         const Object& object = scene.objects[o];
         if (object.faces.empty()) continue;
-        const io::LightmapTexels texels = io::lightmapTexels(scene, o, lightmaps);
+        if (atlas && atlas->objects[o].page < 0) continue;
+        const io::LightmapTexels texels = atlas ? io::lightmapTexels(scene, o, atlas->objects[o].uvs)
+                                                : io::lightmapTexels(scene, o, lightmaps);
         ReferenceLightmap lm;
         lm.object = o;
         lm.width = texels.width;

@@ -1,5 +1,7 @@
-// Colour-managed OpenEXR lightmaps (DIR/lightmaps/NAME.exr), one per object, with an sRGB
-// PNG preview (NAME.png) and optional L1 SH directional channels. See docs/lightmaps.md.
+// Colour-managed OpenEXR lightmaps with sRGB PNG previews and optional L1 SH directional
+// channels. By default every object's charts are packed into a few shared atlas pages
+// (DIR/lightmaps/atlasN.exr, atlas.h); LightmapLayout::PerObject writes one lightmap per
+// object instead (DIR/lightmaps/NAME.exr). See docs/lightmaps.md.
 //
 // Texel values: outgoing radiance B/π (W/(m² sr) in scene units) at the texel's surface
 // point, final-gathered there (final_gather.h) or read from the smooth reconstruction
@@ -43,12 +45,23 @@ namespace dirclust::io {
 
 class OutputStage;
 
+enum class LightmapLayout {
+    Atlas,      ///< shared pages of atlasSize² at one texel density (atlas.h)
+    PerObject,  ///< one lightmap per object, at most maxSize² each
+};
+
 struct LightmapOptions {
-    /// Texel density in texels per scene length unit; 0 = the largest that fits maxSize
-    /// (generated UVs) or maxSize × maxSize (input UVs). >= 0.
+    LightmapLayout layout = LightmapLayout::Atlas;
+    /// Texel density in texels per scene length unit; 0 = automatic: with the atlas, about
+    /// targetTexels texels of charts over the whole scene; per object, the largest density
+    /// that fits maxSize (generated UVs) or maxSize × maxSize (input UVs). >= 0.
     double texelsPerUnit = 0;
-    int maxSize = 512;   ///< largest atlas width/height, 8..16384
-    int padding = 2;     ///< empty texels around each generated chart, 1..64
+    int maxSize = 512;   ///< per-object layout: largest lightmap width/height, 8..16384
+    int atlasSize = 1024;         ///< atlas page side, a power of two in 64..16384
+    double targetTexels = 1e6;    ///< atlas: chart texels of the automatic density, >= 1000
+    /// Per object: empty texels around each generated chart. Atlas: texels between two
+    /// neighbouring charts, each chart keeping half of them (rounded up) as its border. 1..64
+    int padding = 2;
     int dilation = 4;    ///< fill rounds past the charts, >= padding recommended, 0..256
     std::string colorSpace = "lin_rec709";    ///< output space (name in the OCIO config)
     std::string workingSpace = "lin_rec709";  ///< the solution's space in the config
@@ -71,9 +84,14 @@ struct LightmapUvs {
     int width = 0, height = 0;               ///< atlas size in texels
     std::vector<std::array<Vec2, 4>> faceUv;  ///< per Object::faces entry, corners 0..count-1
     bool fromInput = false;                   ///< the object's own UVs were used
+    int charts = 0;                           ///< generated charts (1 for input UVs)
+    /// Set when the object has UVs that could not be used (outside [0,1]², no area, or
+    /// overlapping), saying why; charts were generated instead.
+    std::string warning;
 };
 
-/// UVs an object's lightmap uses (input or generated); deterministic for given options.
+/// UVs an object's lightmap uses: its own when they lie in [0,1]² without overlapping, else
+/// generated (LightmapUvs::warning says why); deterministic for given options.
 /// The USD writer binds `lightmaps/<lightmapFileStem>.exr` with these as primvars:st.
 /// Throws dirclust::Error when the atlas would exceed 16384 texels.
 LightmapUvs lightmapUvs(const Scene& scene, uint32_t object, const LightmapOptions& options);
@@ -114,6 +132,8 @@ struct LightmapTexels {
 /// The texel samples of object `object` (UVs as lightmapUvs). Deterministic for given
 /// options. Throws dirclust::Error as lightmapUvs does.
 LightmapTexels lightmapTexels(const Scene& scene, uint32_t object, const LightmapOptions& options);
+/// The texel samples of object `object` laid out by `uvs` (from lightmapUvs or an atlas).
+LightmapTexels lightmapTexels(const Scene& scene, uint32_t object, const LightmapUvs& uvs);
 
 /// The smooth field of Solution::incidentSh1 (12 values per leaf, not clamped).
 /// Throws dirclust::Error when the solution has no incidentSh1 for its elements.
@@ -124,12 +144,13 @@ ElementField makeIncidentSh1Field(const Scene& scene, const Solution& solution,
 /// not null. With `gather`, each texel is the final gather at its sample point (keyed by
 /// object and texel, so deterministic), and `field` must be gather->field(); without it the
 /// texel reads `field`. `gatherTexels` > 0: texels beyond that many get a proportionally
-/// smaller share of the gather's budget each (at least 1/64). Throws dirclust::Error for
-/// bad options or UVs. Uses TBB over rows.
+/// smaller share of the gather's budget each (at least 1/64). `uvs`, when given, is the
+/// layout to bake (an atlas entry's); else lightmapUvs(scene, object, options). Throws
+/// dirclust::Error for bad options or UVs. Uses TBB over rows.
 Lightmap bakeLightmap(const Scene& scene, const RadiosityField& field,
                       const ElementField* sh1Field, uint32_t object,
                       const LightmapOptions& options, const FinalGather* gather = nullptr,
-                      double gatherTexels = 0);
+                      double gatherTexels = 0, const LightmapUvs* uvs = nullptr);
 
 /// The colour conversion of lightmaps: an OCIO processor from the working space to the
 /// output space, and the display transform for previews.
@@ -179,22 +200,104 @@ void writeExrChannels(const std::filesystem::path& file, int width, int height,
 void writePngRgb8(const std::filesystem::path& file, int width, int height,
                   const std::vector<uint8_t>& rgb);
 
-/// Writes lightmaps/NAME.exr (+ NAME.png) for every object with leaves, through `stage`.
-/// Returns the relative paths written (per object in Scene::objects order, EXR then PNG).
-/// Objects are baked and written in parallel (TBB); every file depends only on its own
-/// object, so the files are byte-identical whatever the thread count. On failure, throws
-/// the error of the first failing object in object order. `field`, when given, must be the
-/// RadiosityField of this scene and solution with options.reconstruct (exports share one).
-/// With `gather`, texels are final-gathered (bakeLightmap) and `field` is ignored.
-/// `timings`, when given, receives the wall time of baking and of writing, apart.
-struct LightmapTimings {
+/// Where each object's lightmap lies in the shared atlas pages.
+///
+/// Layout: every object with faces gets its own charts (lightmapUvs at its density) packed
+/// into one rectangle, width × height texels, which sits at (x, y) (texels, rows top to
+/// bottom) in page `page`; rectangles do not overlap, and the padding of each chart lies
+/// inside its object's rectangle, so filtering never mixes objects. All objects share one
+/// density but those whose rectangle would not fit a page, which get the largest density
+/// that fits (with a warning). Pages are atlasSize wide and high but the last, whose height
+/// (and, when it holds less than a row, width) is the next power of two of what it holds.
+/// An object-local UV (u, v) (LightmapUvs, v up) is (u·scale.u + offset.u,
+/// v·scale.v + offset.v) on its page, the convention of engines' lightmap scale-offset.
+struct AtlasEntry {
+    int page = -1;                 ///< -1: no lightmap (the object has no faces)
+    int x = 0, y = 0;              ///< top-left texel of the rectangle in the page
+    double texelsPerUnit = 0;      ///< the object's density (below the atlas's when lowered)
+    bool lowered = false;          ///< the density was lowered to fit a page
+    Vec2 scale, offset;            ///< local UV to page UV
+    LightmapUvs uvs;               ///< the object's local layout (width × height texels)
+};
+struct AtlasPage {
+    int width = 0, height = 0;
+    std::string file;              ///< "lightmaps/atlasN.exr"
+};
+struct AtlasLayout {
+    double texelsPerUnit = 0;      ///< the atlas density (resolved when automatic)
+    std::vector<AtlasPage> pages;
+    std::vector<AtlasEntry> objects;     ///< per Scene::objects entry
+    std::vector<std::string> warnings;   ///< lowered densities, by object
+    /// Page UVs of an object's faces (per Object::faces entry, corners 0..count-1).
+    std::vector<std::array<Vec2, 4>> pageUvs(uint32_t object) const;
+};
+
+/// The atlas layout of a scene (options.layout is not read). Deterministic: the same scene
+/// and options give the same layout, whatever the thread count. Throws dirclust::Error
+/// for bad options, UVs, or an object that fits no page even at 1/64 of the density.
+AtlasLayout layoutAtlas(const Scene& scene, const LightmapOptions& options);
+
+/// lightmaps/atlas.json as read back (the fields tools need; docs/format.md has them all).
+struct AtlasManifest {
+    struct Page {
+        std::string file;  ///< relative to the output directory
+        int width = 0, height = 0;
+    };
+    struct Object {
+        std::string name;
+        uint32_t index = 0;  ///< Scene::objects entry
+        int page = 0, x = 0, y = 0, width = 0, height = 0;
+    };
+    std::vector<Page> pages;
+    std::vector<Object> objects;
+};
+
+/// Reads a manifest. Throws dirclust::Error naming the file, the key and the value when it
+/// is not one (wrong format, missing or mistyped keys, rectangles outside their page).
+AtlasManifest readAtlasManifest(const std::filesystem::path& file);
+
+/// An object's lightmap as the exports bind it (scene.usda, scene.pov).
+struct LightmapBinding {
+    std::string file;   ///< relative to the output directory ("lightmaps/atlas0.exr"); empty: none
+    std::vector<std::array<Vec2, 4>> faceUvs;  ///< per Object::faces entry, UVs into `file`, v up
+};
+
+/// Per Scene::objects entry: the file holding its lightmap among `files` (as writeLightmaps
+/// returned them) and its UVs there: its page and page UVs when `atlas` has pages (the
+/// LightmapStats::layout of that call), else lightmaps/NAME.exr with lightmapUvs(options).
+std::vector<LightmapBinding> lightmapBindings(const Scene& scene, const LightmapOptions& options,
+                                              const std::vector<std::string>& files,
+                                              const AtlasLayout& atlas);
+
+/// What writeLightmaps did.
+struct LightmapStats {
     double bakeSeconds = 0;   ///< texel values (the final gather, when there is one)
     double writeSeconds = 0;  ///< colour conversion and encoding
+    size_t files = 0;         ///< EXR files (pages or objects)
+    size_t charts = 0;        ///< charts over all objects
+    size_t texels = 0;        ///< texels with a sample point (covered or on a chart's edge)
+    size_t fileTexels = 0;    ///< width × height summed over the EXR files
+    /// The atlas (LightmapLayout::Atlas): layout.pages empty otherwise.
+    AtlasLayout layout;
 };
+
+/// Writes the lightmaps through `stage`, and returns the relative paths written.
+/// - Atlas (default): lightmaps/atlasN.exr (+ atlasN.png) per page, then
+///   lightmaps/atlas.json, the manifest (docs/format.md): pages, and per object its page,
+///   rectangle, UV scale and offset, density, charts and texels.
+/// - PerObject: lightmaps/NAME.exr (+ NAME.png) for every object with leaves, in
+///   Scene::objects order, EXR then PNG.
+/// Objects are baked in parallel (TBB) and pages or objects written in parallel; every
+/// texel depends only on its own object, so the files are byte-identical whatever the
+/// thread count. On failure, throws the error of the first failing object in object order.
+/// `field`, when given, must be the RadiosityField of this scene and solution with
+/// options.reconstruct (exports share one). With `gather`, texels are final-gathered
+/// (bakeLightmap) and `field` is ignored. `stats`, when given, receives what was written
+/// and the wall time of baking and of writing, apart.
 std::vector<std::string> writeLightmaps(const OutputStage& stage, const Scene& scene,
                                         const Solution& solution, const LightmapOptions& options,
                                         const RadiosityField* field = nullptr,
                                         const FinalGather* gather = nullptr,
-                                        LightmapTimings* timings = nullptr);
+                                        LightmapStats* stats = nullptr);
 
 }  // namespace dirclust::io

@@ -1,5 +1,5 @@
-// POV-Ray 3.7 scenes: `scene.pov` (the solution baked into per-vertex colours, displayed
-// as is) and `scene_physical.pov` (the same geometry and materials for POV-Ray's own
+// POV-Ray 3.7 scenes: `scene.pov` (the solution baked into its lightmaps, or per-vertex
+// colours, displayed as is) and `scene_physical.pov` (the same geometry and materials for POV-Ray's own
 // radiosity). See docs/povray.md for the conventions and the reference render command.
 //
 // Coordinates: POV-Ray is left-handed; every point (x, y, z) is written as (x, y, -z), so
@@ -7,7 +7,10 @@
 // `interior_texture` on the side that (v1-v0)×(v2-v0), computed in its own coordinates,
 // points to, and after the mirror that is the back of our face (checked by a render test). Radiometry: a POV-Ray colour is radiance in the scene's linear
 // working space (render with +FE for linear EXR; assumed_gamma 1.0).
-//  - scene.pov: every leaf element (split into `subdivision`² pieces) as mesh2 triangles
+//  - scene.pov with lightmaps: each lightmapped object as mesh2 of its faces with uv_vectors,
+//    textured `uv_mapping pigment { image_map { exr "lightmaps/..." interpolate 2 } }` with
+//    `finish { emission 1 diffuse 0 ambient 0 }` (the texels are B/π in --color-space).
+//  - scene.pov otherwise: every leaf element (split into `subdivision`² pieces) as mesh2 triangles
 //    whose vertices carry the reconstructed radiance B/π in `texture_list`, with
 //    `finish { emission 1 diffuse 0 ambient 0 }`; one-sided surfaces get a black
 //    `interior_texture` (the back of a one-sided surface renders black, as in
@@ -27,6 +30,7 @@
 
 #include <string>
 
+#include "dirclust/io/lightmap.h"
 #include "dirclust/reconstruct.h"
 #include "dirclust/scene.h"
 #include "dirclust/solution.h"
@@ -57,13 +61,18 @@ Camera defaultCamera(const Scene& scene);
 
 /// The text of scene.pov. `field`, when given, must be the RadiosityField of this scene and
 /// solution with options.reconstruct (exports share one instead of each building it).
+/// `lightmaps`, when given (per Scene::objects entry, lightmapBindings), textures each
+/// object that has one with its lightmap (uv_mapping image_map, bilinear) instead of vertex
+/// colours; subdivision surfaces keep vertex colours.
 std::string povBakedScene(const Scene& scene, const Solution& solution, const PovOptions& options = {},
-                          const RadiosityField* field = nullptr);
+                          const RadiosityField* field = nullptr,
+                          const std::vector<LightmapBinding>* lightmaps = nullptr);
 /// The text of scene_physical.pov.
 std::string povPhysicalScene(const Scene& scene, const PovOptions& options = {});
 
 /// Writes scene.pov and scene_physical.pov through `stage` (`field` as for povBakedScene).
 void writePovScenes(const OutputStage& stage, const Scene& scene, const Solution& solution,
-                    const PovOptions& options = {}, const RadiosityField* field = nullptr);
+                    const PovOptions& options = {}, const RadiosityField* field = nullptr,
+                    const std::vector<LightmapBinding>* lightmaps = nullptr);
 
 }  // namespace dirclust::io

@@ -1,0 +1,407 @@
+// Scene-wide lightmap atlases: every object's charts in one rectangle, the rectangles packed
+// into shared pages at one texel density (lightmap.h, AtlasLayout), baked and written page
+// by page, with the manifest lightmaps/atlas.json.
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <numeric>
+#include <nlohmann/json.hpp>
+
+#include "dirclust/error.h"
+#include "dirclust/io/lightmap.h"
+#include "dirclust/io/output_stage.h"
+#include "lightmap_internal.h"
+
+namespace dirclust::io {
+
+namespace {
+
+int nextPowerOfTwo(int n) {
+    int p = 1;
+    while (p < n) p *= 2;
+    return p;
+}
+
+double objectArea(const Object& obj) {
+    double a = 0;
+    for (const Face& f : obj.faces) a += faceArea(obj, f);
+    return a;
+}
+
+// Skyline bottom-left packing of rectangles (no rotation: an object's UV scale-offset
+// cannot express one) into pages of side `page`. Items go tallest first (then widest, then
+// in index order, so the layout is deterministic); each takes the lowest, then leftmost,
+// position on any open page, or opens a new page. Every item must fit an empty page.
+struct Skyline {
+    struct Segment {
+        int x, y, w;
+    };
+    std::vector<Segment> segments;
+
+    explicit Skyline(int width) : segments{{0, 0, width}} {}
+
+    // Lowest y at which a w-wide item can sit with its left edge at segment i, or -1.
+    int fitAt(size_t i, int w, int width) const {
+        if (segments[i].x + w > width) return -1;
+        int y = 0, left = w;
+        for (size_t j = i; left > 0; ++j) {
+            if (j >= segments.size()) return -1;
+            y = std::max(y, segments[j].y);
+            left -= segments[j].w;
+        }
+        return y;
+    }
+
+    void place(int x, int y, int w, int h) {
+        std::vector<Segment> next;
+        next.reserve(segments.size() + 2);
+        bool inserted = false;
+        for (const Segment& s : segments) {
+            const int s0 = s.x, s1 = s.x + s.w;
+            if (s1 <= x || s0 >= x + w) {
+                if (s0 >= x + w && !inserted) {
+                    next.push_back({x, y + h, w});
+                    inserted = true;
+                }
+                next.push_back(s);
+                continue;
+            }
+            if (s0 < x) next.push_back({s0, s.y, x - s0});
+            if (!inserted) {
+                next.push_back({x, y + h, w});
+                inserted = true;
+            }
+            if (s1 > x + w) next.push_back({x + w, s.y, s1 - x - w});
+        }
+        if (!inserted) next.push_back({x, y + h, w});
+        // Merge neighbours at one height, so the skyline stays short.
+        segments.clear();
+        for (const Segment& s : next) {
+            if (!segments.empty() && segments.back().y == s.y) segments.back().w += s.w;
+            else segments.push_back(s);
+        }
+    }
+};
+
+}  // namespace
+
+std::vector<std::array<Vec2, 4>> AtlasLayout::pageUvs(uint32_t object) const {
+    const AtlasEntry& e = objects.at(object);
+    std::vector<std::array<Vec2, 4>> uv = e.uvs.faceUv;
+    for (auto& face : uv)
+        for (Vec2& t : face) t = {t.u * e.scale.u + e.offset.u, t.v * e.scale.v + e.offset.v};
+    return uv;
+}
+
+AtlasLayout layoutAtlas(const Scene& scene, const LightmapOptions& options) {
+    options.validate();
+    AtlasLayout layout;
+    const size_t n = scene.objects.size();
+    layout.objects.resize(n);
+    std::vector<double> area(n, 0);
+    double total = 0;
+    for (size_t o = 0; o < n; ++o) {
+        area[o] = objectArea(scene.objects[o]);
+        total += area[o];
+    }
+    if (!(total > 0)) return layout;
+    layout.texelsPerUnit = options.texelsPerUnit > 0 ? options.texelsPerUnit : std::sqrt(options.targetTexels / total);
+    const int page = options.atlasSize;
+
+    // Each object's own layout at the atlas density, or at the largest density (tried in
+    // steps of 0.9) whose rectangle fits a page. The first try starts below the density
+    // when the object's area alone would more than fill a page.
+    // `padding` texels between neighbouring charts: each chart keeps half of them as its
+    // own border (at least one texel, which bilinear filtering needs), filled by dilation.
+    LightmapOptions chartOptions = options;
+    chartOptions.padding = std::max(1, (options.padding + 1) / 2);
+    std::vector<std::string> lowered(n);
+    detail::forEachInOrder(0, n, [&](size_t o) {
+        if (!(area[o] > 0)) return;
+        AtlasEntry& e = layout.objects[o];
+        double s = layout.texelsPerUnit;
+        const double fill = area[o] * s * s / (double(page) * page);
+        if (fill > 0.5) s *= std::sqrt(0.5 / fill);
+        for (int tries = 0;; ++tries) {
+            std::optional<LightmapUvs> uvs =
+                detail::lightmapUvsFitting(scene, uint32_t(o), chartOptions, s, page);
+            if (uvs) {
+                e.uvs = std::move(*uvs);
+                break;
+            }
+            if (tries == 40)
+                throw Error("lightmap of " + scene.objects[o].name + ": its charts do not fit an atlas page of " +
+                            std::to_string(page) + " texels even at " + std::to_string(s) +
+                            " texels per unit; raise --atlas-size");
+            s *= 0.9;
+        }
+        e.texelsPerUnit = s;
+        e.lowered = s < layout.texelsPerUnit;
+        if (e.lowered)
+            lowered[o] = "object '" + scene.objects[o].name + "' does not fit an atlas page of " +
+                         std::to_string(page) + " texels at " + std::to_string(layout.texelsPerUnit) +
+                         " texels per unit; its lightmap has " + std::to_string(s);
+    });
+    for (size_t o = 0; o < n; ++o) {
+        if (!layout.objects[o].uvs.warning.empty()) layout.warnings.push_back(layout.objects[o].uvs.warning);
+        if (!lowered[o].empty()) layout.warnings.push_back(lowered[o]);
+    }
+
+    std::vector<size_t> order;
+    for (size_t o = 0; o < n; ++o)
+        if (area[o] > 0) order.push_back(o);
+    std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+        const LightmapUvs &ua = layout.objects[a].uvs, &ub = layout.objects[b].uvs;
+        return ua.height != ub.height ? ua.height > ub.height : ua.width > ub.width;
+    });
+    std::vector<Skyline> pages;
+    std::vector<int> usedWidth, usedHeight;
+    for (size_t o : order) {
+        AtlasEntry& e = layout.objects[o];
+        const int w = e.uvs.width, h = e.uvs.height;
+        int bestPage = -1, bestX = 0, bestY = 0;
+        for (size_t p = 0; p < pages.size() && bestPage < 0; ++p) {
+            int by = -1, bx = 0;
+            for (size_t i = 0; i < pages[p].segments.size(); ++i) {
+                const int y = pages[p].fitAt(i, w, page);
+                if (y < 0 || y + h > page) continue;
+                if (by < 0 || y < by) {
+                    by = y;
+                    bx = pages[p].segments[i].x;
+                }
+            }
+            if (by >= 0) {
+                bestPage = int(p);
+                bestX = bx;
+                bestY = by;
+            }
+        }
+        if (bestPage < 0) {
+            pages.emplace_back(page);
+            usedWidth.push_back(0);
+            usedHeight.push_back(0);
+            bestPage = int(pages.size() - 1);
+        }
+        pages[size_t(bestPage)].place(bestX, bestY, w, h);
+        e.page = bestPage;
+        e.x = bestX;
+        e.y = bestY;
+        usedWidth[size_t(bestPage)] = std::max(usedWidth[size_t(bestPage)], bestX + w);
+        usedHeight[size_t(bestPage)] = std::max(usedHeight[size_t(bestPage)], bestY + h);
+    }
+    for (size_t p = 0; p < pages.size(); ++p) {
+        AtlasPage ap;
+        const bool last = p + 1 == pages.size();
+        ap.width = last ? std::max(8, nextPowerOfTwo(usedWidth[p])) : page;
+        ap.height = last ? std::max(8, nextPowerOfTwo(usedHeight[p])) : page;
+        ap.file = "lightmaps/atlas" + std::to_string(p) + ".exr";
+        layout.pages.push_back(ap);
+    }
+    for (AtlasEntry& e : layout.objects) {
+        if (e.page < 0) continue;
+        const AtlasPage& ap = layout.pages[size_t(e.page)];
+        e.scale = {double(e.uvs.width) / ap.width, double(e.uvs.height) / ap.height};
+        e.offset = {double(e.x) / ap.width, 1.0 - double(e.y + e.uvs.height) / ap.height};
+    }
+    return layout;
+}
+
+AtlasManifest readAtlasManifest(const std::filesystem::path& file) {
+    std::ifstream in(file, std::ios::binary);
+    if (!in) throw Error(file.string() + ": cannot open the atlas manifest");
+    nlohmann::json doc;
+    try {
+        doc = nlohmann::json::parse(in);
+    } catch (const nlohmann::json::exception& e) {
+        throw Error(file.string() + ": not JSON (" + e.what() + ")");
+    }
+    auto fail = [&](const std::string& key, const nlohmann::json& v, const std::string& why) {
+        throw Error(file.string() + ": " + key + " = " + v.dump() + " " + why);
+    };
+    if (!doc.is_object() || doc.value("format", nlohmann::json()) != "dirclust-atlas/1")
+        fail("format", doc.is_object() ? doc.value("format", nlohmann::json()) : doc, "is not \"dirclust-atlas/1\"");
+    auto integer = [&](const nlohmann::json& o, const std::string& where, const char* key, int lo) {
+        const nlohmann::json v = o.is_object() && o.contains(key) ? o[key] : nlohmann::json();
+        if (!v.is_number_integer() || v.get<int64_t>() < lo || v.get<int64_t>() > (1 << 30))
+            fail(where + "." + key, v, "is not an integer >= " + std::to_string(lo));
+        return int(v.get<int64_t>());
+    };
+    AtlasManifest m;
+    if (!doc.contains("pages") || !doc["pages"].is_array()) fail("pages", doc.value("pages", nlohmann::json()), "is not an array");
+    if (!doc.contains("objects") || !doc["objects"].is_array())
+        fail("objects", doc.value("objects", nlohmann::json()), "is not an array");
+    for (size_t i = 0; i < doc["pages"].size(); ++i) {
+        const nlohmann::json& p = doc["pages"][i];
+        const std::string where = "pages[" + std::to_string(i) + "]";
+        AtlasManifest::Page page;
+        if (!p.is_object() || !p.contains("file") || !p["file"].is_string())
+            fail(where + ".file", p.is_object() ? p.value("file", nlohmann::json()) : p, "is not a string");
+        page.file = p["file"].get<std::string>();
+        page.width = integer(p, where, "width", 1);
+        page.height = integer(p, where, "height", 1);
+        m.pages.push_back(page);
+    }
+    for (size_t i = 0; i < doc["objects"].size(); ++i) {
+        const nlohmann::json& o = doc["objects"][i];
+        const std::string where = "objects[" + std::to_string(i) + "]";
+        AtlasManifest::Object obj;
+        if (!o.is_object() || !o.contains("name") || !o["name"].is_string())
+            fail(where + ".name", o.is_object() ? o.value("name", nlohmann::json()) : o, "is not a string");
+        obj.name = o["name"].get<std::string>();
+        obj.index = uint32_t(integer(o, where, "index", 0));
+        obj.page = integer(o, where, "page", 0);
+        obj.x = integer(o, where, "x", 0);
+        obj.y = integer(o, where, "y", 0);
+        obj.width = integer(o, where, "width", 1);
+        obj.height = integer(o, where, "height", 1);
+        if (size_t(obj.page) >= m.pages.size())
+            fail(where + ".page", o["page"], "is not one of the " + std::to_string(m.pages.size()) + " pages");
+        const AtlasManifest::Page& page = m.pages[size_t(obj.page)];
+        if (obj.x + obj.width > page.width || obj.y + obj.height > page.height)
+            fail(where, nlohmann::json::array({obj.x, obj.y, obj.width, obj.height}),
+                 "(x, y, width, height) reaches outside its page of " + std::to_string(page.width) + "x" +
+                     std::to_string(page.height));
+        m.objects.push_back(obj);
+    }
+    return m;
+}
+
+std::vector<LightmapBinding> lightmapBindings(const Scene& scene, const LightmapOptions& options,
+                                              const std::vector<std::string>& files,
+                                              const AtlasLayout& atlas) {
+    std::vector<LightmapBinding> bindings(scene.objects.size());
+    auto written = [&](const std::string& file) { return std::find(files.begin(), files.end(), file) != files.end(); };
+    const std::vector<std::string> stems = atlas.pages.empty() ? lightmapFileStems(scene) : std::vector<std::string>();
+    for (uint32_t o = 0; o < scene.objects.size(); ++o) {
+        LightmapBinding& b = bindings[o];
+        if (!atlas.pages.empty()) {
+            const AtlasEntry& e = atlas.objects.at(o);
+            if (e.page < 0 || !written(atlas.pages[size_t(e.page)].file)) continue;
+            b.file = atlas.pages[size_t(e.page)].file;
+            b.faceUvs = atlas.pageUvs(o);
+        } else {
+            const std::string file = "lightmaps/" + stems[o] + ".exr";
+            if (!written(file)) continue;
+            b.file = file;
+            b.faceUvs = lightmapUvs(scene, o, options).faceUv;
+        }
+    }
+    return bindings;
+}
+
+namespace detail {
+
+std::vector<std::string> writeAtlasLightmaps(const OutputStage& stage, const Scene& scene,
+                                             const LightmapOptions& options, const RadiosityField& field,
+                                             const ElementField* sh1Field, const FinalGather* gather,
+                                             const LightmapColor& color, LightmapStats& stats) {
+    const auto t0 = std::chrono::steady_clock::now();
+    stats.layout = layoutAtlas(scene, options);
+    const AtlasLayout& layout = stats.layout;
+    std::vector<uint32_t> objects;
+    for (uint32_t o = 0; o < layout.objects.size(); ++o)
+        if (layout.objects[o].page >= 0) objects.push_back(o);
+    if (objects.empty()) return {};
+
+    std::vector<Lightmap> pages(layout.pages.size());
+    for (size_t p = 0; p < pages.size(); ++p) {
+        Lightmap& lm = pages[p];
+        lm.width = layout.pages[p].width;
+        lm.height = layout.pages[p].height;
+        const size_t nt = size_t(lm.width) * size_t(lm.height);
+        lm.radiance.assign(nt * 3, 0.0f);
+        if (sh1Field) lm.sh1.assign(nt * 12, 0.0f);
+    }
+    // Objects are baked in parallel and copied into their own rectangles: no two objects
+    // write the same texel, so the pages do not depend on the scheduling.
+    const std::vector<double> budget = gatherTexelBudgets(scene, gather);
+    std::vector<size_t> texels(objects.size(), 0);
+    forEachInOrder(0, objects.size(), [&](size_t k) {
+        const uint32_t o = objects[k];
+        const AtlasEntry& e = layout.objects[o];
+        const Lightmap lm = bakeLightmap(scene, field, sh1Field, o, options, gather, budget[o], &e.uvs);
+        texels[k] = sampledTexels(lm);
+        Lightmap& page = pages[size_t(e.page)];
+        for (int y = 0; y < lm.height; ++y) {
+            const size_t src = size_t(y) * size_t(lm.width);
+            const size_t dst = size_t(e.y + y) * size_t(page.width) + size_t(e.x);
+            std::copy_n(lm.radiance.begin() + ptrdiff_t(src * 3), size_t(lm.width) * 3,
+                        page.radiance.begin() + ptrdiff_t(dst * 3));
+            if (sh1Field)
+                std::copy_n(lm.sh1.begin() + ptrdiff_t(src * 12), size_t(lm.width) * 12,
+                            page.sh1.begin() + ptrdiff_t(dst * 12));
+        }
+    });
+    const auto t1 = std::chrono::steady_clock::now();
+
+    (void)stage.path(layout.pages.front().file);  // creates lightmaps/ once
+    std::vector<std::vector<std::string>> perPage(pages.size());
+    forEachInOrder(0, pages.size(), [&](size_t p) {
+        perPage[p] = writeLightmapFiles(stage, pages[p], sh1Field != nullptr, color, "atlas" + std::to_string(p), options);
+        pages[p] = Lightmap();
+    });
+
+    nlohmann::json manifest;
+    manifest["format"] = "dirclust-atlas/1";
+    manifest["texels_per_unit"] = layout.texelsPerUnit;
+    manifest["atlas_size"] = options.atlasSize;
+    manifest["padding"] = options.padding;
+    manifest["color_space"] = options.colorSpace;
+    manifest["uv"] = "page uv = object uv * scale + offset; uv in [0,1], v up (v = 0 at the image's bottom row)";
+    nlohmann::json pageList = nlohmann::json::array();
+    std::vector<size_t> pageTexels(layout.pages.size(), 0), pageObjects(layout.pages.size(), 0);
+    for (size_t k = 0; k < objects.size(); ++k) {
+        pageTexels[size_t(layout.objects[objects[k]].page)] += texels[k];
+        ++pageObjects[size_t(layout.objects[objects[k]].page)];
+    }
+    for (size_t p = 0; p < layout.pages.size(); ++p) {
+        const AtlasPage& ap = layout.pages[p];
+        nlohmann::json j = {{"file", ap.file}, {"width", ap.width}, {"height", ap.height},
+                            {"objects", pageObjects[p]}, {"texels", pageTexels[p]}};
+        if (options.preview) j["preview"] = perPage[p].back();
+        pageList.push_back(j);
+    }
+    manifest["pages"] = pageList;
+    nlohmann::json objectList = nlohmann::json::array();
+    for (size_t k = 0; k < objects.size(); ++k) {
+        const AtlasEntry& e = layout.objects[objects[k]];
+        objectList.push_back({{"name", scene.objects[objects[k]].name},
+                              {"index", objects[k]},
+                              {"page", e.page},
+                              {"x", e.x},
+                              {"y", e.y},
+                              {"width", e.uvs.width},
+                              {"height", e.uvs.height},
+                              {"scale", {e.scale.u, e.scale.v}},
+                              {"offset", {e.offset.u, e.offset.v}},
+                              {"texels_per_unit", e.texelsPerUnit},
+                              {"lowered", e.lowered},
+                              {"uv_source", e.uvs.fromInput ? "input" : "generated"},
+                              {"charts", e.uvs.charts},
+                              {"texels", texels[k]}});
+        stats.charts += size_t(e.uvs.charts);
+        stats.texels += texels[k];
+    }
+    manifest["objects"] = objectList;
+    stage.writeText("lightmaps/atlas.json", manifest.dump(1) + "\n");
+    const auto t2 = std::chrono::steady_clock::now();
+
+    stats.bakeSeconds += std::chrono::duration<double>(t1 - t0).count();
+    stats.writeSeconds += std::chrono::duration<double>(t2 - t1).count();
+    std::vector<std::string> written;
+    for (size_t p = 0; p < pages.size(); ++p) {
+        written.insert(written.end(), perPage[p].begin(), perPage[p].end());
+        stats.fileTexels += size_t(layout.pages[p].width) * size_t(layout.pages[p].height);
+        ++stats.files;
+    }
+    written.push_back("lightmaps/atlas.json");
+    return written;
+}
+
+}  // namespace detail
+
+}  // namespace dirclust::io
