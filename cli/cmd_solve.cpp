@@ -151,6 +151,8 @@ void runSolve(const SolveArgs& a, const Globals& globals) {
         throw Error("--lightmaps = \"" + a.lightmaps + "\" is not one of atlas, per-object, none");
     if (a.previews != "png" && a.previews != "none")
         throw Error("--previews = \"" + a.previews + "\" is not one of png, none");
+    if ((a.atlasSize & (a.atlasSize - 1)) != 0)
+        throw Error("--atlas-size = " + std::to_string(a.atlasSize) + " is not a power of two (64..16384)");
     eo.writeLightmaps = a.lightmaps != "none";
     eo.lightmaps.layout = a.lightmaps == "per-object" ? io::LightmapLayout::PerObject : io::LightmapLayout::Atlas;
     eo.lightmaps.maxSize = a.lightmapSize;
@@ -333,7 +335,8 @@ void addSolveCommand(CLI::App& app, Globals& globals) {
         ->check(CLI::Range(64, 16384));
     sub->add_option("--texel-density,--texels-per-unit", args->texelsPerUnit,
                     "Lightmap texels per scene unit (default: about a million texels over the scene; "
-                    "per-object: the largest that fits --lightmap-size)");
+                    "per-object: the largest that fits --lightmap-size)")
+        ->check(numberAtLeast(0, false));
     sub->add_option("--previews", args->previews, "Lightmap PNG previews: png (default) | none");
     sub->add_option("--color-space", args->colorSpace, "Lightmap colour space in the OCIO config (default lin_rec709)");
     sub->add_flag("--float", args->floatExr, "32-bit float lightmaps (default half)");
