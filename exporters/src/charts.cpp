@@ -720,28 +720,30 @@ Vec2d minAreaRectDirection(const std::vector<Vec2d>& hull) {
 }
 
 // Builds charts from lists of regions, checking each (cone, overlap) and splitting the ones
-// that fail.
+// that fail. Charts are grown within `growCone` and checked against `cone`, a hair wider,
+// so that rounding (the mean normal summed again, face by face) does not fail a chart.
 class ChartBuilder {
 public:
-    ChartBuilder(const Object& obj, const Regions& regions, Grower& grower)
-        : m_obj(obj), m_r(regions), m_grower(grower), m_seen(obj.positions.size(), 0) {}
+    ChartBuilder(const Object& obj, const Regions& regions, Grower& grower, double cone, double growCone)
+        : m_obj(obj), m_r(regions), m_grower(grower), m_cosCone(std::cos(cone)), m_growCone(growCone),
+          m_seen(obj.positions.size(), 0) {}
 
-    void add(const std::vector<uint32_t>& regions, double cone, std::vector<Chart>& out) {
+    void add(const std::vector<uint32_t>& regions, std::vector<Chart>& out) {
         std::vector<uint32_t> faces;
         for (uint32_t g : regions) faces.insert(faces.end(), m_r.faces.begin(g), m_r.faces.end(g));
         std::sort(faces.begin(), faces.end());
         Chart c;
-        if (project(faces, cone, c)) {
+        if (project(faces, c)) {
             out.push_back(std::move(c));
             return;
         }
         if (regions.size() > 1) {
             // Each part is smaller (it lacks the other part's seed), so this ends.
-            for (const auto& part : m_grower.split(regions, cone)) add(part, cone, out);
+            for (const auto& part : m_grower.split(regions, m_growCone)) add(part, out);
         } else {
             // One coplanar region folding over itself in its own plane: its faces apart.
             for (uint32_t f : faces) {
-                project({f}, cone, c);
+                project({f}, c);
                 out.push_back(c);
             }
         }
@@ -750,14 +752,13 @@ public:
 private:
     // Fills `c` for `faces` (ascending); false when a face leaves the cone around their mean
     // normal or two of their projected triangles overlap (a single face always passes).
-    bool project(const std::vector<uint32_t>& faces, double cone, Chart& c) {
+    bool project(const std::vector<uint32_t>& faces, Chart& c) {
         Vec3 sum;
         for (uint32_t f : faces) sum += areaVector(m_obj, m_obj.faces[f]);
         const Vec3 n = normalize(sum);
         const bool single = faces.size() == 1;
-        const double cosCone = std::cos(cone);
         for (uint32_t f : faces)
-            if (!single && dot(m_r.faceNormal[f], n) < cosCone) return false;
+            if (!single && dot(m_r.faceNormal[f], n) < m_cosCone) return false;
         Vec3 t, b;
         orthonormalBasis(n, t, b);
         const Vec3 origin = m_obj.positions[m_obj.faces[faces.front()].v[0]];
@@ -804,6 +805,7 @@ private:
     const Object& m_obj;
     const Regions& m_r;
     Grower& m_grower;
+    double m_cosCone, m_growCone;
     std::vector<Vec2d> m_points;
     std::vector<std::array<Vec2d, 3>> m_tris;
     std::vector<uint32_t> m_seen;  // per position: the stamp of the last chart using it
@@ -827,8 +829,7 @@ std::vector<Chart> segmentCharts(const Object& obj, const ChartOptions& options)
     options.validate();
     const Regions regions = makeRegions(obj);
     if (regions.size() == 0) return {};
-    // A hair inside the cone, so that the final check (cosines of the faces' own normals
-    // against the recomputed mean) does not reject a chart on rounding.
+    // Charts grow a hair inside the cone (see ChartBuilder).
     const double cone = options.maxConeAngleDeg * kPi / 180 * (1 - 1e-9);
     Grower grower(regions);
     std::vector<uint32_t> all(regions.size());
@@ -850,8 +851,8 @@ std::vector<Chart> segmentCharts(const Object& obj, const ChartOptions& options)
         merge();
     }
     std::vector<Chart> charts;
-    ChartBuilder builder(obj, regions, grower);
-    for (const auto& g : grown) builder.add(g, cone, charts);
+    ChartBuilder builder(obj, regions, grower, options.maxConeAngleDeg * kPi / 180, cone);
+    for (const auto& g : grown) builder.add(g, charts);
     std::sort(charts.begin(), charts.end(),
               [](const Chart& a, const Chart& b) { return a.faces.front() < b.faces.front(); });
     return charts;

@@ -133,6 +133,24 @@ Object helicoid() {
     return o;
 }
 
+// A closed cylinder (radius 1, height 2, axis z): n side quads, and each cap an n-gon fanned
+// into triangles from its first corner, as appendPolygon splits polygons.
+Object cylinder(int n) {
+    Object o;
+    for (int z = 0; z < 2; ++z)
+        for (int i = 0; i < n; ++i) {
+            const double a = 2 * kPi * i / n;
+            o.positions.push_back({std::cos(a), std::sin(a), 2.0 * z});
+        }
+    const uint32_t top = uint32_t(n);
+    for (uint32_t i = 0; i < uint32_t(n); ++i) addFace(o, {i, (i + 1) % n, top + (i + 1) % n, top + i});
+    for (uint32_t i = 1; i + 1 < uint32_t(n); ++i) {
+        addFace(o, {top, top + i, top + i + 1});  // z = 2, facing up
+        addFace(o, {0, i + 1, i});                // z = 0, facing down
+    }
+    return o;
+}
+
 Vec2 project(const io::Chart& c, const Vec3& p) {
     return {dot(p - c.origin, c.axisU), dot(p - c.origin, c.axisV)};
 }
@@ -329,6 +347,46 @@ TEST(Charts, TessellatedTurnedFloorIsOneChartAlignedWithItsSides) {
     EXPECT_NEAR(std::max(w, h), 4, 1e-12);
     EXPECT_NEAR(std::min(w, h), 2, 1e-12);
     EXPECT_NEAR(std::abs(charts[0].normal.z), 1, 1e-12);
+}
+
+TEST(Charts, CylinderCapsAreOneChartEachAndTheSideIsCutWithinTheCone) {
+    const Object cyl = cylinder(64);
+    const auto charts = io::segmentCharts(cyl);
+    checkCharts(cyl, charts, 40);
+    // Faces 0..63 are the side quads, then the caps' triangles alternate top, bottom.
+    size_t capCharts = 0, sideCharts = 0;
+    for (const io::Chart& c : charts) {
+        if (c.faces.front() < 64) {
+            ++sideCharts;
+            EXPECT_LT(c.faces.back(), 64u) << "a side chart holds cap faces";
+            continue;
+        }
+        ++capCharts;
+        EXPECT_EQ(c.faces.size(), 62u);  // all of one cap
+        EXPECT_NEAR(std::abs(c.normal.z), 1, 1e-12);
+        for (uint32_t f : c.faces) EXPECT_EQ((f - 64) % 2, (c.faces.front() - 64) % 2);
+        // The minimum-area rectangle of a regular 64-gon is a square of side 2·cos(π/64).
+        EXPECT_NEAR(c.umax - c.umin, 2 * std::cos(kPi / 64), 1e-9);
+        EXPECT_NEAR(c.vmax - c.vmin, 2 * std::cos(kPi / 64), 1e-9);
+    }
+    EXPECT_EQ(capCharts, 2u);
+    // Around the side the normal turns by 360°: an 80° arc at most per chart, so 5 or more.
+    EXPECT_GE(sideCharts, 5u);
+    EXPECT_LE(sideCharts, 8u);
+}
+
+TEST(Charts, WarpedQuadBlobKeepsTheInvariants) {
+    // The blob's cells as single (slightly non-planar) quads: 6144 of them.
+    const Object tris = cubeSphere(32, [](const Vec3& d) { return 1 + 0.1 * std::sin(3 * d.x) * std::cos(2 * d.y); });
+    Object quads = tris;
+    quads.faces.clear();
+    for (size_t f = 0; f < tris.faces.size(); f += 2) {
+        const Face &a = tris.faces[f], &b = tris.faces[f + 1];  // a c d + a b c of one cell
+        addFace(quads, {a.v[0], a.v[1], a.v[2], b.v[2]});
+    }
+    const auto charts = io::segmentCharts(quads);
+    checkCharts(quads, charts, 40);
+    EXPECT_LE(charts.size(), 100u);
 }
 
 TEST(Charts, LatLongSphereHasFewChartsWithinTheCone) {
