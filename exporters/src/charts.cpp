@@ -119,6 +119,7 @@ struct Regions {
     std::vector<double> area;      // per region: sum of its faces' areas
     std::vector<Vec3> normal;      // per region: normalize(areaVec)
     std::vector<double> spread;    // per region: largest angle of a face normal from `normal`
+    std::vector<double> cosSpread, sinSpread;
     std::vector<Vec3> centroid;    // per region: area-weighted mean of its faces' centroids
     Rows adjacent;                 // per region: regions sharing a welded edge with it
     size_t size() const { return area.size(); }
@@ -237,6 +238,8 @@ Regions makeRegions(const Object& obj) {
         r.area.push_back(area);
         r.normal.push_back(mean);
         r.spread.push_back(spread);
+        r.cosSpread.push_back(std::cos(spread));
+        r.sinSpread.push_back(std::sin(spread));
         r.centroid.push_back(area > 0 ? centroid / area : obj.positions[obj.faces[members[0]].v[0]]);
     }
     std::vector<std::pair<uint32_t, uint32_t>> regionPairs;
@@ -360,9 +363,13 @@ private:
         const double margin = kMarginFraction * cone;
         m_cosMargin = std::cos(margin);
         m_angleScale = 1 - std::cos(cone);
+        const double cw = std::cos(cone), sw = std::sin(cone);
+        const double cs = std::cos(cone - margin), ss = std::sin(cone - margin);
         for (uint32_t g : set) {
-            m_cosWithin[g] = cone >= m_r.spread[g] ? std::cos(cone - m_r.spread[g]) : 2;
-            m_cosSafe[g] = cone - margin >= m_r.spread[g] ? std::cos(cone - margin - m_r.spread[g]) : 2;
+            // cos(a - spread) by the angle-difference identity, without a cosine per region.
+            const double c = m_r.cosSpread[g], s = m_r.sinSpread[g];
+            m_cosWithin[g] = cone >= m_r.spread[g] ? cw * c + sw * s : 2;
+            m_cosSafe[g] = cone - margin >= m_r.spread[g] ? cs * c + ss * s : 2;
         }
     }
 
@@ -621,7 +628,8 @@ bool anyOverlap(const std::vector<std::array<Vec2d, 3>>& tris) {
             b.x1 = std::max(b.x1, tris[i][k].x);
             b.y1 = std::max(b.y1, tris[i][k].y);
         }
-        all = {std::min(all.x0, b.x0), std::min(all.y0, b.y0), std::max(all.x1, b.x1), std::max(all.y1, b.y1)};
+        all = {std::min(all.x0, b.x0), std::min(all.y0, b.y0), std::max(all.x1, b.x1),
+               std::max(all.y1, b.y1)};
     }
     const double w = all.x1 - all.x0, h = all.y1 - all.y0;
     const double tol = kOverlapTolerance * std::max(w, h);
@@ -662,9 +670,10 @@ bool anyOverlap(const std::vector<std::array<Vec2d, 3>>& tris) {
 // Convex hull (Andrew's monotone chain), counter-clockwise from the lowest-x (then lowest-y)
 // point, without collinear points.
 std::vector<Vec2d> convexHull(std::vector<Vec2d> pts) {
-    std::sort(pts.begin(), pts.end(), [](const Vec2d& a, const Vec2d& b) { return a.x != b.x ? a.x < b.x : a.y < b.y; });
-    pts.erase(std::unique(pts.begin(), pts.end(), [](const Vec2d& a, const Vec2d& b) { return a.x == b.x && a.y == b.y; }),
-              pts.end());
+    std::sort(pts.begin(), pts.end(),
+              [](const Vec2d& a, const Vec2d& b) { return a.x != b.x ? a.x < b.x : a.y < b.y; });
+    auto same = [](const Vec2d& a, const Vec2d& b) { return a.x == b.x && a.y == b.y; };
+    pts.erase(std::unique(pts.begin(), pts.end(), same), pts.end());
     if (pts.size() < 3) return pts;
     std::vector<Vec2d> hull(2 * pts.size());
     size_t k = 0;
@@ -840,7 +849,9 @@ std::vector<Chart> segmentCharts(const Object& obj, const ChartOptions& options)
     const double total = std::accumulate(regions.area.begin(), regions.area.end(), 0.0);
     std::vector<double> cosWithin(regions.size());
     for (size_t g = 0; g < regions.size(); ++g)
-        cosWithin[g] = cone >= regions.spread[g] ? std::cos(cone - regions.spread[g]) : 2;
+        cosWithin[g] = cone >= regions.spread[g]
+                           ? std::cos(cone) * regions.cosSpread[g] + std::sin(cone) * regions.sinSpread[g]
+                           : 2;
     auto merge = [&] {
         if (options.mergeAreaFraction > 0)
             mergeSmall(regions, grown, options.mergeAreaFraction * total / double(grown.size()), cosWithin);
@@ -977,7 +988,8 @@ Vec2 chartTexel(const Chart& chart, const PackPlacement& at, const Vec3& p, doub
                 int padding) {
     const Vec2 q = chartCoordinates(chart, p);
     const double x0 = at.x + padding + 0.5, y0 = at.y + padding + 0.5;
-    if (!at.rotated) return {x0 + (q.u - chart.umin) * texelsPerUnit, y0 + (chart.vmax - q.v) * texelsPerUnit};
+    if (!at.rotated)
+        return {x0 + (q.u - chart.umin) * texelsPerUnit, y0 + (chart.vmax - q.v) * texelsPerUnit};
     return {x0 + (chart.vmax - q.v) * texelsPerUnit, y0 + (chart.umax - q.u) * texelsPerUnit};
 }
 

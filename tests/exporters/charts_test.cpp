@@ -26,7 +26,8 @@ void addFace(Object& o, std::initializer_list<uint32_t> v) {
 // Unit cube [0,1]³, one outward quad per side; position index = x + 2y + 4z.
 Object unitCube() {
     Object o;
-    for (int i = 0; i < 8; ++i) o.positions.push_back({double(i & 1), double((i >> 1) & 1), double((i >> 2) & 1)});
+    for (int i = 0; i < 8; ++i)
+        o.positions.push_back({double(i & 1), double((i >> 1) & 1), double((i >> 2) & 1)});
     addFace(o, {0, 2, 3, 1});  // z = 0
     addFace(o, {4, 5, 7, 6});  // z = 1
     addFace(o, {0, 1, 5, 4});  // y = 0
@@ -109,8 +110,8 @@ Object cubeSphere(int n, const std::function<double(const Vec3&)>& radius) {
 // 27648 triangles; radius 1 ± 0.25 from three low-frequency sines.
 Object bumpyBlob() {
     return cubeSphere(48, [](const Vec3& d) {
-        return 1 + 0.12 * std::sin(3 * d.x + 0.5) * std::sin(2 * d.y + 1) + 0.08 * std::sin(4 * d.z + 2 * d.x) +
-               0.05 * std::cos(5 * d.y - 3 * d.z);
+        return 1 + 0.12 * std::sin(3 * d.x + 0.5) * std::sin(2 * d.y + 1) +
+               0.08 * std::sin(4 * d.z + 2 * d.x) + 0.05 * std::cos(5 * d.y - 3 * d.z);
     });
 }
 
@@ -175,7 +176,8 @@ bool overlap(const Tri& a, const Tri& b, double eps) {
     auto inside = [&](const Tri& t, const Vec2& q) {
         return orient(t[0], t[1], q) > eps && orient(t[1], t[2], q) > eps && orient(t[2], t[0], q) > eps;
     };
-    for (const auto& [t, other] : {std::pair<const Tri&, const Tri&>{a, b}, std::pair<const Tri&, const Tri&>{b, a}}) {
+    for (int k = 0; k < 2; ++k) {
+        const Tri &t = k ? b : a, &other = k ? a : b;
         const Vec2 centroid{(t[0].u + t[1].u + t[2].u) / 3, (t[0].v + t[1].v + t[2].v) / 3};
         if (inside(other, centroid)) return true;
         for (const Vec2& p : t)
@@ -188,7 +190,8 @@ bool overlap(const Tri& a, const Tri& b, double eps) {
 std::vector<std::vector<uint32_t>> faceNeighbours(const Object& o) {
     std::map<std::tuple<double, double, double>, uint32_t> weld;
     std::vector<uint32_t> welded;
-    for (const Vec3& p : o.positions) welded.push_back(weld.emplace(std::make_tuple(p.x, p.y, p.z), uint32_t(weld.size())).first->second);
+    for (const Vec3& p : o.positions)
+        welded.push_back(weld.emplace(std::make_tuple(p.x, p.y, p.z), uint32_t(weld.size())).first->second);
     std::map<std::pair<uint32_t, uint32_t>, std::vector<uint32_t>> edges;
     for (uint32_t f = 0; f < o.faces.size(); ++f)
         for (int k = 0; k < o.faces[f].count; ++k) {
@@ -377,7 +380,8 @@ TEST(Charts, CylinderCapsAreOneChartEachAndTheSideIsCutWithinTheCone) {
 
 TEST(Charts, WarpedQuadBlobKeepsTheInvariants) {
     // The blob's cells as single (slightly non-planar) quads: 6144 of them.
-    const Object tris = cubeSphere(32, [](const Vec3& d) { return 1 + 0.1 * std::sin(3 * d.x) * std::cos(2 * d.y); });
+    const Object tris =
+        cubeSphere(32, [](const Vec3& d) { return 1 + 0.1 * std::sin(3 * d.x) * std::cos(2 * d.y); });
     Object quads = tris;
     quads.faces.clear();
     for (size_t f = 0; f < tris.faces.size(); f += 2) {
@@ -396,8 +400,10 @@ TEST(Charts, LatLongSphereHasFewChartsWithinTheCone) {
     const ChartStats stats = checkCharts(sphere, charts, 40);
     EXPECT_LE(charts.size(), 300u);
     RecordProperty("charts", int(charts.size()));
-    std::printf("lat-long sphere: %zu faces, %zu charts, projected / rectangle area %.3f, least stretch %.3f\n",
-                sphere.faces.size(), charts.size(), stats.projectedArea / stats.rectangleArea, stats.leastStretch);
+    std::printf("lat-long sphere: %zu faces, %zu charts, projected / rectangle area %.3f, "
+                "least stretch %.3f\n",
+                sphere.faces.size(), charts.size(), stats.projectedArea / stats.rectangleArea,
+                stats.leastStretch);
 }
 
 TEST(Charts, BumpyBlobHasFewChartsFillingTheirRectangles) {
@@ -482,7 +488,8 @@ long checkPacking(const std::vector<io::PackItem>& items, const std::vector<io::
     long area = 0;
     for (size_t i = 0; i < items.size(); ++i) {
         if (placed[i].page < 0) continue;
-        const int w = placed[i].rotated ? items[i].h : items[i].w, h = placed[i].rotated ? items[i].w : items[i].h;
+        const bool turned = placed[i].rotated;
+        const int w = turned ? items[i].h : items[i].w, h = turned ? items[i].w : items[i].h;
         const Rect r{placed[i].page, placed[i].x, placed[i].y, placed[i].x + w, placed[i].y + h};
         EXPECT_GE(r.x0, 0);
         EXPECT_GE(r.y0, 0);
@@ -604,8 +611,8 @@ TEST(ChartsPack, BlobChartsPackedAtADensityFillHalfTheAtlas) {
     const double utilization = stats.projectedArea * s * s / (double(width) * top);
     EXPECT_GE(utilization, 0.5);
     RecordProperty("utilization", std::to_string(utilization));
-    std::printf("bumpy blob atlas: %zu charts in %d × %d texels, utilisation %.3f\n", charts.size(), width, top,
-                utilization);
+    std::printf("bumpy blob atlas: %zu charts in %d × %d texels, utilisation %.3f\n", charts.size(),
+                width, top, utilization);
 }
 
 TEST(ChartsTexel, CornersLandInsideTheirRectangleAndKeepTheirOrientation) {
@@ -637,8 +644,8 @@ TEST(ChartsTexel, CornersLandInsideTheirRectangleAndKeepTheirOrientation) {
                 // Texel distances are s times chart distances.
                 const Vec2 a = io::chartCoordinates(c, blob.positions[face.v[0]]);
                 const Vec2 b = io::chartCoordinates(c, blob.positions[face.v[1]]);
-                EXPECT_NEAR(std::hypot(t[1].u - t[0].u, t[1].v - t[0].v), s * std::hypot(b.u - a.u, b.v - a.v),
-                            1e-9);
+                EXPECT_NEAR(std::hypot(t[1].u - t[0].u, t[1].v - t[0].v),
+                            s * std::hypot(b.u - a.u, b.v - a.v), 1e-9);
             }
         }
     }

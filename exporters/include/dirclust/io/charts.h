@@ -60,13 +60,14 @@ struct ChartOptions {
 /// welded by exact coordinates), every face normal within maxConeAngleDeg of the chart
 /// normal, projected triangles of one chart never overlapping each other (checked, quads as
 /// the triangles v0v1v2 and v0v2v3; a chart of one face is not, as a warped quad's two
-/// triangles may overlap and there is nothing left to split), and axisU chosen so that the bounding rectangle of the
-/// projection has minimal area among the directions of the convex hull's edges (which is
-/// the minimum over all directions). A coplanar edge-connected region lies in one chart,
-/// unless its own triangles overlap in its plane (then it is split into faces). Charts are
-/// ordered by their lowest face index. Runs in O(n log n) for n faces, plus the overlap
-/// check's pairs of triangles whose bounding boxes share a grid cell (linear for meshes of
-/// similar-sized faces). Object::uvs is ignored. Throws dirclust::Error for invalid options.
+/// triangles may overlap and there is nothing left to split), and axisU chosen so that the
+/// bounding rectangle of the projection has minimal area among the directions of the convex
+/// hull's edges (which is the minimum over all directions). A coplanar edge-connected region
+/// lies in one chart, unless its own triangles overlap in its plane (then it is split into
+/// faces). Charts are ordered by their lowest face index. Runs in O(n log n) for n faces,
+/// plus the overlap check's pairs of triangles whose bounding boxes share a grid cell
+/// (linear for meshes of similar-sized faces). Object::uvs is ignored. Throws
+/// dirclust::Error for invalid options.
 std::vector<Chart> segmentCharts(const Object& obj, const ChartOptions& options = {});
 
 /// Coordinates of a point in a chart's plane: {dot(p - origin, axisU), dot(p - origin, axisV)}.
