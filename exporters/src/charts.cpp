@@ -316,7 +316,9 @@ public:
                     }
             return queue.back();
         };
-        const uint32_t a = farthest(set[0]), b = farthest(a);
+        const uint32_t a = farthest(set[0]);
+        uint32_t b = farthest(a);
+        if (b == a) b = set[0] == a ? set[1] : set[0];  // only if `set` were not connected
         begin(set, cone);  // a fresh stamp: nothing taken
         double area = 0;
         for (uint32_t g : set) area += m_r.area[g];
@@ -737,23 +739,27 @@ public:
         : m_obj(obj), m_r(regions), m_grower(grower), m_cosCone(std::cos(cone)), m_growCone(growCone),
           m_seen(obj.positions.size(), 0) {}
 
-    void add(const std::vector<uint32_t>& regions, std::vector<Chart>& out) {
+    void add(const std::vector<uint32_t>& chart, std::vector<Chart>& out) {
+        std::vector<std::vector<uint32_t>> pending{chart};
         std::vector<uint32_t> faces;
-        for (uint32_t g : regions) faces.insert(faces.end(), m_r.faces.begin(g), m_r.faces.end(g));
-        std::sort(faces.begin(), faces.end());
         Chart c;
-        if (project(faces, c)) {
-            out.push_back(std::move(c));
-            return;
-        }
-        if (regions.size() > 1) {
-            // Each part is smaller (it lacks the other part's seed), so this ends.
-            for (const auto& part : m_grower.split(regions, m_growCone)) add(part, out);
-        } else {
-            // One coplanar region folding over itself in its own plane: its faces apart.
-            for (uint32_t f : faces) {
-                project({f}, c);
-                out.push_back(c);
+        while (!pending.empty()) {
+            const std::vector<uint32_t> regions = std::move(pending.back());
+            pending.pop_back();
+            faces.clear();
+            for (uint32_t g : regions) faces.insert(faces.end(), m_r.faces.begin(g), m_r.faces.end(g));
+            std::sort(faces.begin(), faces.end());
+            if (project(faces, c)) {
+                out.push_back(std::move(c));
+            } else if (regions.size() > 1) {
+                // Each part is smaller (it lacks the other part's seed), so this ends.
+                for (auto& part : m_grower.split(regions, m_growCone)) pending.push_back(std::move(part));
+            } else {
+                // One coplanar region folding over itself in its own plane: its faces apart.
+                for (uint32_t f : faces) {
+                    project({f}, c);
+                    out.push_back(c);
+                }
             }
         }
     }
