@@ -469,6 +469,22 @@ TEST(Charts, DegenerateFacesBelongToNoChart) {
     EXPECT_TRUE(io::segmentCharts(Object{}).empty());
 }
 
+TEST(Charts, TriangleSoupOnAGridKeepsTheInvariants) {
+    // Random triangles between the points of a 4 × 4 × 4 grid: non-manifold edges, flipped
+    // neighbours, and coplanar regions whose triangles overlap in their own plane (split
+    // into faces); plus a triangle with a NaN corner, which belongs to no chart.
+    std::mt19937 rng(99);
+    std::uniform_int_distribution<uint32_t> corner(0, 63);
+    Object soup;
+    for (int i = 0; i < 64; ++i) soup.positions.push_back({double(i % 4), double(i / 4 % 4), double(i / 16)});
+    soup.positions.push_back({std::nan(""), 0, 0});
+    for (int f = 0; f < 3000; ++f) addFace(soup, {corner(rng), corner(rng), corner(rng)});
+    addFace(soup, {0, 1, 64});
+    const auto charts = io::segmentCharts(soup);
+    checkCharts(soup, charts, 40);
+    EXPECT_TRUE(sameCharts(charts, io::segmentCharts(soup)));
+}
+
 TEST(Charts, RejectsConesThatCannotProject) {
     io::ChartOptions options;
     for (double deg : {0.0, -5.0, 90.0, std::nan("")}) {
