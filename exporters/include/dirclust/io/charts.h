@@ -77,7 +77,7 @@ struct PackItem {
     int w = 0, h = 0;  ///< rectangle in texels, padding already included
 };
 struct PackPlacement {
-    int page = -1, x = 0, y = 0;  ///< lowest-x, lowest-y texel of the rectangle in its page
+    int page = -1, x = 0, y = 0;  ///< the rectangle's top-left texel in its page (y down)
     bool rotated = false;         ///< placed h wide and w high
 };
 
@@ -92,8 +92,8 @@ std::vector<PackPlacement> packRects(const std::vector<PackItem>& items, int pag
                                      bool allowRotation);
 
 /// The texel rectangle of a chart at `texelsPerUnit` texels per scene unit with `padding`
-/// empty texels on each side, as lightmap.h sizes generated charts:
-/// ceil(extent · texelsPerUnit) + 1 + 2·padding in each direction (u gives w, v gives h).
+/// empty texels on each side: ceil(extent · texelsPerUnit) + 1 + 2·padding in each
+/// direction (u gives w, v gives h), the 1 holding chartTexel's two half-texel margins.
 PackItem chartItem(const Chart& chart, double texelsPerUnit, int padding);
 
 /// Texel-space position (x right, y down, in texels from the page's top-left corner; texel
