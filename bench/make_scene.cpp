@@ -41,7 +41,7 @@ int writeBlob(long target, const std::string& jsonPath) {
     for (int i = 1; i + 1 < rings; ++i)
         for (int j = 0; j < segments; ++j, triangles += 2) {
             const int a = ring(i, j), b = ring(i, j + 1), c = ring(i + 1, j + 1), d = ring(i + 1, j);
-            obj << "f " << a << " " << c << " " << b << "\nf " << a << " " << d << " " << c << "\n";
+            obj << "f " << a << " " << b << " " << c << "\nf " << a << " " << c << " " << d << "\n";
         }
     for (int j = 0; j < segments; ++j, ++triangles)
         obj << "f " << south << " " << ring(rings - 1, j) << " " << ring(rings - 1, j + 1) << "\n";

@@ -20,11 +20,9 @@ namespace dirclust::io {
 
 namespace {
 
-int nextPowerOfTwo(int n) {
-    int p = 1;
-    while (p < n) p *= 2;
-    return p;
-}
+// The last page's side: what it holds, rounded up to a multiple of 4 (the block size of
+// GPU texture compression).
+int trimmedSide(int used) { return std::max(8, (used + 3) / 4 * 4); }
 
 double objectArea(const Object& obj) {
     double a = 0;
@@ -114,7 +112,8 @@ AtlasLayout layoutAtlas(const Scene& scene, const LightmapOptions& options) {
 
     // Each object's own layout at the atlas density, or at the largest density (tried in
     // steps of 0.9) whose rectangle fits a page. The first try starts below the density
-    // when the object's area alone would more than fill a page.
+    // when the object's area alone would fill more than 90% of a page (its charts, with
+    // their padding, could not fit).
     // `padding` texels between neighbouring charts: each chart keeps half of them as its
     // own border (at least one texel, which bilinear filtering needs), filled by dilation.
     LightmapOptions chartOptions = options;
@@ -125,7 +124,7 @@ AtlasLayout layoutAtlas(const Scene& scene, const LightmapOptions& options) {
         AtlasEntry& e = layout.objects[o];
         double s = layout.texelsPerUnit;
         const double fill = area[o] * s * s / (double(page) * page);
-        if (fill > 0.5) s *= std::sqrt(0.5 / fill);
+        if (fill > 0.9) s *= std::sqrt(0.9 / fill);
         for (int tries = 0;; ++tries) {
             std::optional<LightmapUvs> uvs =
                 detail::lightmapUvsFitting(scene, uint32_t(o), chartOptions, s, page);
@@ -196,8 +195,8 @@ AtlasLayout layoutAtlas(const Scene& scene, const LightmapOptions& options) {
     for (size_t p = 0; p < pages.size(); ++p) {
         AtlasPage ap;
         const bool last = p + 1 == pages.size();
-        ap.width = last ? std::max(8, nextPowerOfTwo(usedWidth[p])) : page;
-        ap.height = last ? std::max(8, nextPowerOfTwo(usedHeight[p])) : page;
+        ap.width = last ? std::min(page, trimmedSide(usedWidth[p])) : page;
+        ap.height = last ? std::min(page, trimmedSide(usedHeight[p])) : page;
         ap.file = "lightmaps/atlas" + std::to_string(p) + ".exr";
         layout.pages.push_back(ap);
     }

@@ -1,4 +1,4 @@
-// Lightmap UVs (input or generated charts + shelf packing), baking and writing.
+// Lightmap UVs (input, or generated charts packed per object: charts.h), baking and writing.
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -16,6 +16,7 @@
 #include <tuple>
 
 #include "dirclust/error.h"
+#include "dirclust/io/charts.h"
 #include "dirclust/io/lightmap.h"
 #include "dirclust/io/output_stage.h"
 #include "lightmap_internal.h"
@@ -25,130 +26,6 @@ namespace dirclust::io {
 namespace {
 
 constexpr int kMaxAtlas = 16384;
-
-struct Chart {
-    std::vector<uint32_t> faces;
-    Vec3 origin, axisU, axisV;
-    double umin = 0, umax = 0, vmin = 0, vmax = 0;
-    int x = 0, y = 0, w = 0, h = 0;  // placement in texels, padding included
-};
-
-// Charts: edge-connected coplanar faces.
-std::vector<Chart> makeCharts(const Object& obj) {
-    const size_t nf = obj.faces.size();
-    // Weld positions by exact coordinates so that faces with duplicated corners connect.
-    std::map<std::tuple<double, double, double>, uint32_t> weld;
-    std::vector<uint32_t> welded(obj.positions.size());
-    for (size_t i = 0; i < obj.positions.size(); ++i) {
-        const Vec3& p = obj.positions[i];
-        welded[i] = weld.emplace(std::make_tuple(p.x, p.y, p.z), uint32_t(weld.size())).first->second;
-    }
-    Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
-    for (const Vec3& p : obj.positions) { lo = vmin(lo, p); hi = vmax(hi, p); }
-    const double extent = obj.positions.empty() ? 1.0 : std::max(length(hi - lo), 1e-300);
-
-    std::vector<uint32_t> parent(nf);
-    std::iota(parent.begin(), parent.end(), 0u);
-    auto find = [&](uint32_t x) {
-        while (parent[x] != x) x = parent[x] = parent[parent[x]];
-        return x;
-    };
-    std::vector<Vec3> normals(nf);
-    for (size_t f = 0; f < nf; ++f) normals[f] = faceNormal(obj, obj.faces[f]);
-    std::map<std::pair<uint32_t, uint32_t>, std::vector<uint32_t>> edges;
-    for (uint32_t f = 0; f < nf; ++f) {
-        const Face& face = obj.faces[f];
-        for (int k = 0; k < face.count; ++k) {
-            uint32_t a = welded[face.v[k]], b = welded[face.v[(k + 1) % face.count]];
-            if (a > b) std::swap(a, b);
-            edges[{a, b}].push_back(f);
-        }
-    }
-    const double cosTol = std::cos(1e-3);
-    for (const auto& [edge, faces] : edges)
-        for (size_t i = 0; i + 1 < faces.size(); ++i)
-            for (size_t j = i + 1; j < faces.size(); ++j) {
-                const uint32_t a = faces[i], b = faces[j];
-                if (dot(normals[a], normals[b]) < cosTol) continue;
-                const Face& fb = obj.faces[b];
-                bool coplanar = true;
-                for (int k = 0; k < fb.count && coplanar; ++k)
-                    coplanar = std::abs(dot(obj.positions[fb.v[k]] - obj.positions[obj.faces[a].v[0]],
-                                            normals[a])) < 1e-6 * extent;
-                if (coplanar) parent[find(a)] = find(b);
-            }
-    std::map<uint32_t, size_t> chartOf;
-    std::vector<Chart> charts;
-    for (uint32_t f = 0; f < nf; ++f) {
-        if (!(lengthSquared(normals[f]) > 0)) continue;
-        const uint32_t r = find(f);
-        auto it = chartOf.find(r);
-        if (it == chartOf.end()) {
-            it = chartOf.emplace(r, charts.size()).first;
-            charts.emplace_back();
-        }
-        charts[it->second].faces.push_back(f);
-    }
-    for (Chart& c : charts) {
-        const Face& f0 = obj.faces[c.faces.front()];
-        const Vec3 n = normals[c.faces.front()];
-        c.origin = obj.positions[f0.v[0]];
-        // Align u with the first face's first edge, so axis-aligned rectangles stay tight.
-        Vec3 e = obj.positions[f0.v[1]] - obj.positions[f0.v[0]];
-        e = normalize(e - n * dot(e, n));
-        if (!(lengthSquared(e) > 0)) {
-            Vec3 t, b;
-            orthonormalBasis(n, t, b);
-            e = t;
-        }
-        c.axisU = e;
-        c.axisV = cross(n, e);
-        c.umin = c.vmin = 1e300;
-        c.umax = c.vmax = -1e300;
-        for (uint32_t f : c.faces)
-            for (int k = 0; k < obj.faces[f].count; ++k) {
-                const Vec3 d = obj.positions[obj.faces[f].v[k]] - c.origin;
-                c.umin = std::min(c.umin, dot(d, c.axisU));
-                c.umax = std::max(c.umax, dot(d, c.axisU));
-                c.vmin = std::min(c.vmin, dot(d, c.axisV));
-                c.vmax = std::max(c.vmax, dot(d, c.axisV));
-            }
-    }
-    return charts;
-}
-
-// Shelf packing at density s into an atlas `width` wide; returns the height used.
-int pack(std::vector<Chart>& charts, double s, int padding, int width) {
-    for (Chart& c : charts) {
-        c.w = int(std::ceil((c.umax - c.umin) * s)) + 1 + 2 * padding;
-        c.h = int(std::ceil((c.vmax - c.vmin) * s)) + 1 + 2 * padding;
-    }
-    std::vector<size_t> order(charts.size());
-    std::iota(order.begin(), order.end(), size_t(0));
-    std::stable_sort(order.begin(), order.end(),
-                     [&](size_t a, size_t b) { return charts[a].h > charts[b].h; });
-    int x = 0, y = 0, shelf = 0;
-    for (size_t i : order) {
-        Chart& c = charts[i];
-        if (x > 0 && x + c.w > width) {
-            y += shelf;
-            x = 0;
-            shelf = 0;
-        }
-        c.x = x;
-        c.y = y;
-        x += c.w;
-        shelf = std::max(shelf, c.h);
-    }
-    return y + shelf;
-}
-
-// Texel-space corner of a chart point (x right, y down).
-Vec2 chartTexel(const Chart& c, const Vec3& p, double s, int padding) {
-    const Vec3 d = p - c.origin;
-    return {c.x + padding + 0.5 + (dot(d, c.axisU) - c.umin) * s,
-            c.y + padding + 0.5 + (c.vmax - dot(d, c.axisV)) * s};
-}
 
 struct Tri2 {
     Vec2 p[3];
@@ -367,72 +244,91 @@ std::optional<LightmapUvs> lightmapUvsFitting(const Scene& scene, uint32_t objec
         return out;
     }
 
-    std::vector<Chart> charts = makeCharts(obj);
+    const std::vector<Chart> charts = segmentCharts(obj);
     out.charts = int(charts.size());
     if (charts.empty()) {
         out.width = out.height = 8;
         return out;
     }
-    double area = 0;
-    double widest = 0;
-    for (const Chart& c : charts) {
-        area += (c.umax - c.umin) * (c.vmax - c.vmin);
-        widest = std::max(widest, std::max(c.umax - c.umin, c.vmax - c.vmin));
-    }
+    auto itemsAt = [&](double density) {
+        std::vector<PackItem> items;
+        items.reserve(charts.size());
+        for (const Chart& c : charts) items.push_back(chartItem(c, density, options.padding));
+        return items;
+    };
+    // The rectangle a packing covers, or false when some item found no place on page 0.
+    auto covered = [](const std::vector<PackItem>& items, const std::vector<PackPlacement>& placed, int& w, int& h) {
+        w = h = 0;
+        for (size_t i = 0; i < items.size(); ++i) {
+            if (placed[i].page != 0) return false;
+            w = std::max(w, placed[i].x + (placed[i].rotated ? items[i].h : items[i].w));
+            h = std::max(h, placed[i].y + (placed[i].rotated ? items[i].w : items[i].h));
+        }
+        return true;
+    };
     double s = texelsPerUnit;
     int width = 0, height = 0;
+    std::vector<PackPlacement> placement;
     if (s > 0) {
+        // At a given density: the smallest rectangle among skyline packings into a few
+        // widths around the square root of the charts' texels (rotations allowed).
+        const std::vector<PackItem> items = itemsAt(s);
         double texels = 0;
-        int widestChart = 0;
-        for (const Chart& c : charts) {
-            const double w = std::ceil((c.umax - c.umin) * s) + 1 + 2 * options.padding;
-            const double h = std::ceil((c.vmax - c.vmin) * s) + 1 + 2 * options.padding;
-            texels += w * h;
-            widestChart = int(std::max<double>(widestChart, w));
+        int narrowest = 1;
+        for (const PackItem& i : items) {
+            texels += double(i.w) * double(i.h);
+            narrowest = std::max(narrowest, std::min(i.w, i.h));
         }
-        width = std::max(widestChart, int(std::ceil(std::sqrt(texels * 1.1))));
-        if (bounded && width > maxSide) return std::nullopt;
-        if (width > kMaxAtlas)
-            throw Error("lightmap of " + obj.name + ": atlas " + std::to_string(width) +
-                        " texels wide at texels_per_unit " + std::to_string(s) +
-                        " exceeds 16384; lower --texels-per-unit");
-        height = pack(charts, s, options.padding, width);
-        if (bounded && height > maxSide) return std::nullopt;
-        if (height > kMaxAtlas)
-            throw Error("lightmap of " + obj.name + ": atlas " + std::to_string(height) +
-                        " texels high exceeds 16384; lower --texels-per-unit");
+        const int limit = bounded ? std::min(maxSide, kMaxAtlas) : kMaxAtlas;
+        double best = 1e300;
+        for (double k : {1.0, 1.1, 1.25, 1.5, 2.0}) {
+            const int w = std::min(limit, std::max(narrowest, int(std::ceil(std::sqrt(texels * k)))));
+            const std::vector<PackPlacement> placed = packRects(items, w, limit, true);
+            int pw = 0, ph = 0;
+            if (!covered(items, placed, pw, ph)) continue;
+            if (double(pw) * double(ph) < best) {
+                best = double(pw) * double(ph);
+                width = pw;
+                height = ph;
+                placement = placed;
+            }
+        }
+        if (placement.empty()) {
+            if (bounded) return std::nullopt;
+            throw Error("lightmap of " + obj.name + ": its " + std::to_string(charts.size()) +
+                        " charts do not fit 16384 x 16384 texels at texels_per_unit " + std::to_string(s) +
+                        "; lower --texel-density");
+        }
     } else {
-        // Largest density whose packing fits maxSize × maxSize (bisection; packing height
-        // is monotone enough in s for this to converge to a fitting density).
+        // Largest density whose packing fits maxSize × maxSize (bisection; whether the
+        // packing fits is monotone enough in s for this to converge to a fitting density).
         const int m = options.maxSize;
+        double widest = 0;
+        for (const Chart& c : charts) widest = std::max(widest, std::max(c.umax - c.umin, c.vmax - c.vmin));
         double lo = 0, hi = (m - 1 - 2 * options.padding) / std::max(widest, 1e-300);
         if (!(hi > 0))
             throw Error("lightmap of " + obj.name + ": lightmap_size " + std::to_string(m) +
                         " leaves no room inside the padding");
         for (int it = 0; it < 40; ++it) {
             const double mid = 0.5 * (lo + hi);
-            bool fits = true;
-            for (const Chart& c : charts)
-                fits = fits && std::ceil((c.umax - c.umin) * mid) + 1 + 2 * options.padding <= m;
-            if (fits) fits = pack(charts, mid, options.padding, m) <= m;
-            (fits ? lo : hi) = mid;
+            const std::vector<PackItem> items = itemsAt(mid);
+            int pw = 0, ph = 0;
+            (covered(items, packRects(items, m, m, true), pw, ph) ? lo : hi) = mid;
         }
         s = lo;
-        if (!(s > 0))
+        const std::vector<PackItem> items = itemsAt(s);
+        placement = packRects(items, m, m, true);
+        if (!(s > 0) || !covered(items, placement, width, height))
             throw Error("lightmap of " + obj.name + ": " + std::to_string(charts.size()) +
                         " charts do not fit lightmap_size " + std::to_string(m) +
                         " with padding " + std::to_string(options.padding));
-        height = pack(charts, s, options.padding, m);
-        width = 0;
-        for (const Chart& c : charts) width = std::max(width, c.x + c.w);
     }
-    (void)area;
     out.width = width;
     out.height = height;
-    for (const Chart& c : charts)
-        for (uint32_t f : c.faces)
+    for (size_t ci = 0; ci < charts.size(); ++ci)
+        for (uint32_t f : charts[ci].faces)
             for (int k = 0; k < obj.faces[f].count; ++k) {
-                const Vec2 t = chartTexel(c, obj.positions[obj.faces[f].v[k]], s, options.padding);
+                const Vec2 t = chartTexel(charts[ci], placement[ci], obj.positions[obj.faces[f].v[k]], s, options.padding);
                 out.faceUv[f][k] = {t.u / width, 1.0 - t.v / height};
             }
     return out;

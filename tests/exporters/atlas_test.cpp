@@ -75,10 +75,18 @@ TEST(Atlas, RectanglesAreDisjointInsideTheirPagesAndTheLayoutIsDeterministic) {
         EXPECT_EQ(layout.pages[p].width, 256);
         EXPECT_EQ(layout.pages[p].height, 256);
     }
-    // The last page is trimmed to powers of two of what it holds.
+    // The last page is trimmed to what it holds, in multiples of 4.
     const io::AtlasPage& last = layout.pages.back();
-    EXPECT_EQ(last.width & (last.width - 1), 0);
-    EXPECT_EQ(last.height & (last.height - 1), 0);
+    EXPECT_EQ(last.width % 4, 0);
+    EXPECT_EQ(last.height % 4, 0);
+    int usedWidth = 0, usedHeight = 0;
+    for (const io::AtlasEntry& e : layout.objects)
+        if (e.page == int(layout.pages.size() - 1)) {
+            usedWidth = std::max(usedWidth, e.x + e.uvs.width);
+            usedHeight = std::max(usedHeight, e.y + e.uvs.height);
+        }
+    EXPECT_EQ(last.width, std::max(8, (usedWidth + 3) / 4 * 4));
+    EXPECT_EQ(last.height, std::max(8, (usedHeight + 3) / 4 * 4));
     for (size_t o = 0; o < scene.objects.size(); ++o) {
         const io::AtlasEntry& e = layout.objects[o];
         ASSERT_GE(e.page, 0) << scene.objects[o].name;
@@ -227,7 +235,7 @@ TEST(Atlas, PagesAreByteIdenticalAcrossThreadCounts) {
                             [o, f](const Vec3& p) { return Rgb{0.1 * o + p.x, 0.2 * f + p.y, 0.3 + p.z}; });
     test::finish(solution, scene);
     io::LightmapOptions options;
-    options.atlasSize = 256;
+    options.atlasSize = 128;
     options.targetTexels = 60000;
     auto bytes = [&](const std::string& tag, int threads) {
         tbb::global_control limit(tbb::global_control::max_allowed_parallelism, size_t(threads));

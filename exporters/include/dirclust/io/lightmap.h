@@ -207,8 +207,8 @@ void writePngRgb8(const std::filesystem::path& file, int width, int height,
 /// bottom) in page `page`; rectangles do not overlap, and the padding of each chart lies
 /// inside its object's rectangle, so filtering never mixes objects. All objects share one
 /// density but those whose rectangle would not fit a page, which get the largest density
-/// that fits (with a warning). Pages are atlasSize wide and high but the last, whose height
-/// (and, when it holds less than a row, width) is the next power of two of what it holds.
+/// that fits (with a warning). Pages are atlasSize wide and high but the last, whose width
+/// and height are what it holds rounded up to a multiple of 4.
 /// An object-local UV (u, v) (LightmapUvs, v up) is (u·scale.u + offset.u,
 /// v·scale.v + offset.v) on its page, the convention of engines' lightmap scale-offset.
 struct AtlasEntry {
