@@ -109,20 +109,20 @@ ExportSummary writeSolveOutputs(const io::OutputStage& stage, const Scene& scene
     }
     const std::vector<io::LightmapBinding> bindings =
         io::lightmapBindings(scene, options.lightmaps, lightmapFiles, s.lightmaps.layout);
-    step("pov, ply", 0.8);
+    step("pov, ply, usd", 0.8);
     // Independent files, written side by side; each depends only on its own inputs, so the
-    // bytes do not depend on the scheduling.
+    // bytes do not depend on the scheduling. scene.usda binds each object's lightmap
+    // (UsdUVTexture, raw colour space) and carries per-vertex displayColor as a fallback.
     runJobs({
         [&] { io::writePovScenes(stage, scene, shown, povOptions, sharePov ? &field : nullptr, &bindings); },
         [&] { io::writePly(stage.path("scene.ply"), scene, shown, plyOptions, sharePly ? &field : nullptr); },
+        [&] {
+            const io::UsdExtras usdExtras =
+                usdLightmapExtras(scene, shown, options.lightmaps, bindings,
+                                  sameReconstruct(fieldOptions, options.lightmaps.reconstruct) ? &field : nullptr);
+            stage.writeText("scene.usda", io::writeUsda(scene, &usdExtras));
+        },
     });
-    step("usd", 0.9);
-    // scene.usda binds each object's lightmap (UsdUVTexture, raw colour space) and carries
-    // per-vertex displayColor as a fallback.
-    const io::UsdExtras usdExtras =
-        usdLightmapExtras(scene, shown, options.lightmaps, bindings,
-                          sameReconstruct(fieldOptions, options.lightmaps.reconstruct) ? &field : nullptr);
-    stage.writeText("scene.usda", io::writeUsda(scene, &usdExtras));
     s.files.insert(s.files.end(), lightmapFiles.begin(), lightmapFiles.end());
     s.files.insert(s.files.end(), {"scene.pov", "scene_physical.pov", "scene.usda", "scene.ply"});
     if (scene.camera) s.files.push_back("render.exr");

@@ -1,5 +1,6 @@
 #include "dirclust/io/pov.h"
 
+#include <charconv>
 #include <cmath>
 #include <locale>
 #include <map>
@@ -21,9 +22,32 @@ public:
         m_out.precision(9);
     }
     std::ostringstream& out() { return m_out; }
+    // What the stream writes for a double at precision 9 (%.9g in the C locale), through
+    // std::to_chars, which gives the same characters faster: the mesh lists hold millions.
+    PovWriter& num(double v) {
+        char buffer[32];
+        const auto r = std::to_chars(buffer, buffer + sizeof buffer, v, std::chars_format::general, 9);
+        m_out.write(buffer, r.ptr - buffer);
+        return *this;
+    }
     // POV-Ray space: mirror z (left-handed).
-    void point(const Vec3& p) { m_out << "<" << p.x << "," << p.y << "," << -p.z << ">"; }
-    void rgb(const Rgb& c) { m_out << "rgb <" << c.r << "," << c.g << "," << c.b << ">"; }
+    void point(const Vec3& p) {
+        m_out << "<";
+        num(p.x).m_out << ",";
+        num(p.y).m_out << ",";
+        num(-p.z).m_out << ">";
+    }
+    void rgb(const Rgb& c) {
+        m_out << "rgb <";
+        num(c.r).m_out << ",";
+        num(c.g).m_out << ",";
+        num(c.b).m_out << ">";
+    }
+    void uv(const Vec2& t) {
+        m_out << "<";
+        num(t.u).m_out << ",";
+        num(t.v).m_out << ">";
+    }
     std::string str() const { return m_out.str(); }
 
 private:
@@ -137,7 +161,10 @@ void writeLightmappedMesh(PovWriter& w, const Object& obj, const LightmapBinding
         w.point(p);
     }
     o << "\n  }\n  uv_vectors { " << uvs.size();
-    for (const Vec2& t : uvs) o << ",\n    <" << t.u << "," << t.v << ">";
+    for (const Vec2& t : uvs) {
+        o << ",\n    ";
+        w.uv(t);
+    }
     o << "\n  }\n  face_indices { " << tris.size();
     for (const auto& t : tris) o << ",\n    <" << t[0] << "," << t[1] << "," << t[2] << ">";
     o << "\n  }\n  uv_indices { " << uvTris.size();

@@ -20,6 +20,7 @@
 // 17 (exact for double).
 #include <algorithm>
 #include <cctype>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -33,10 +34,11 @@
 namespace dirclust::io {
 namespace {
 
+// %.*g in the C locale (std::to_chars gives exactly that, faster), without "-0".
 std::string num(double v, int digits = 9) {
     char buffer[40];
-    std::snprintf(buffer, sizeof buffer, "%.*g", digits, v == 0 ? 0.0 : v);  // no "-0"
-    return buffer;
+    const auto r = std::to_chars(buffer, buffer + sizeof buffer, v == 0 ? 0.0 : v, std::chars_format::general, digits);
+    return std::string(buffer, r.ptr);
 }
 std::string tuple(const Vec3& v, int digits = 9) {
     return "(" + num(v.x, digits) + ", " + num(v.y, digits) + ", " + num(v.z, digits) + ")";

@@ -205,6 +205,10 @@ ElementField::ElementField(const Scene& scene, const Solution& solution,
     }
 
     const double cosCrease = std::cos(options.creaseAngleDeg * kPi / 180.0);
+    // The constrained nodes' sweeps stop at changes below 1e-15 of the largest value of the
+    // whole field (computed once: per object it made the construction objects × values).
+    double scale = 0;
+    for (double v : values) scale = std::max(scale, std::abs(v));
 
     for (size_t o = 0; o < scene.objects.size(); ++o) {
         const std::vector<uint32_t>& elems = objectElements[o];
@@ -462,8 +466,6 @@ ElementField::ElementField(const Scene& scene, const Solution& solution,
         std::stable_sort(constrained.begin(), constrained.end(), [&](uint32_t x, uint32_t y) {
             return constraint[x].edgeLength > constraint[y].edgeLength;
         });
-        double scale = 0;
-        for (double v : values) scale = std::max(scale, std::abs(v));
         for (int sweep = 0; sweep < 10000 && !constrained.empty(); ++sweep) {
             double change = 0;
             for (uint32_t node : constrained) {
