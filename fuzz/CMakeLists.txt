@@ -48,6 +48,17 @@ target_compile_options(dirclust_fuzz_readers PRIVATE ${_fuzz_flags})
 target_link_libraries(dirclust_fuzz_readers PUBLIC embree TBB::tbb nlohmann_json::nlohmann_json
   OpenMeshCore ${DIRCLUST_OSD_CPU_LIBRARY})
 
+# The atlas manifest reader needs only JSON: its one source, apart from the exporters.
+add_library(dirclust_fuzz_manifest STATIC ${DIRCLUST_FUZZ_ROOT}/exporters/src/atlas_manifest.cpp)
+target_include_directories(dirclust_fuzz_manifest PUBLIC ${DIRCLUST_FUZZ_ROOT}/exporters/include
+  ${DIRCLUST_FUZZ_ROOT}/libdirclust/include)
+target_compile_options(dirclust_fuzz_manifest PRIVATE ${_fuzz_flags})
+target_link_libraries(dirclust_fuzz_manifest PUBLIC nlohmann_json::nlohmann_json)
+add_executable(fuzz_atlas_manifest ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_atlas_manifest.cpp)
+target_compile_options(fuzz_atlas_manifest PRIVATE ${_fuzz_flags})
+target_link_options(fuzz_atlas_manifest PRIVATE -fsanitize=fuzzer,${DIRCLUST_FUZZ_SANITIZERS})
+target_link_libraries(fuzz_atlas_manifest PRIVATE dirclust_fuzz_manifest)
+
 foreach(target fuzz_scene_json fuzz_mesh fuzz_usda)
   add_executable(${target} ${CMAKE_CURRENT_SOURCE_DIR}/${target}.cpp)
   target_compile_options(${target} PRIVATE ${_fuzz_flags})

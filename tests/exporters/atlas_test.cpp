@@ -287,6 +287,34 @@ TEST(Atlas, BadManifestsAreErrorsNamingTheKey) {
     fs::remove_all(dir);
 }
 
+// The fuzz target's seed corpus and any saved finding (tests/data/fuzz-regressions/
+// fuzz_atlas_manifest-*) replay as fuzz/fuzz_atlas_manifest.cpp runs them: read, or refused
+// with a dirclust::Error; a read manifest's rectangles lie inside their pages.
+TEST(Atlas, ManifestFuzzCorpusReplays) {
+    std::vector<fs::path> inputs;
+    for (const fs::path dir : {fs::path(DIRCLUST_SOURCE_DIR) / "fuzz/corpus/fuzz_atlas_manifest",
+                               fs::path(DIRCLUST_TEST_DATA_DIR) / "fuzz-regressions"})
+        if (fs::is_directory(dir))
+            for (const auto& e : fs::directory_iterator(dir))
+                if (e.path().parent_path().filename() != "fuzz-regressions" ||
+                    e.path().filename().string().rfind("fuzz_atlas_manifest-", 0) == 0)
+                    inputs.push_back(e.path());
+    ASSERT_GE(inputs.size(), 2u);
+    for (const fs::path& input : inputs) {
+        std::ifstream in(input, std::ios::binary);
+        const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+        try {
+            const io::AtlasManifest m = io::parseAtlasManifest(text, input.filename().string());
+            for (const auto& o : m.objects) {
+                ASSERT_LT(size_t(o.page), m.pages.size()) << input;
+                EXPECT_LE(o.x + o.width, m.pages[size_t(o.page)].width) << input;
+                EXPECT_LE(o.y + o.height, m.pages[size_t(o.page)].height) << input;
+            }
+        } catch (const Error&) {
+        }
+    }
+}
+
 // Authored UVs serve as the lightmap layout when they lie in [0,1]² without overlapping;
 // UVs that overlap (a mirrored half mapped onto the other) are replaced by generated charts,
 // with a warning naming the object.

@@ -255,6 +255,8 @@ struct AtlasManifest {
 /// Reads a manifest. Throws dirclust::Error naming the file, the key and the value when it
 /// is not one (wrong format, missing or mistyped keys, rectangles outside their page).
 AtlasManifest readAtlasManifest(const std::filesystem::path& file);
+/// The same from the manifest's text; `name` is what messages call it.
+AtlasManifest parseAtlasManifest(const std::string& text, const std::string& name);
 
 /// An object's lightmap as the exports bind it (scene.usda, scene.pov).
 struct LightmapBinding {
