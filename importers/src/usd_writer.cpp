@@ -11,11 +11,12 @@
 //   specularColor = k_s, diffuseColor = k_d / (1 - k_s), roughness = (1/(2n+1))^(1/4)).
 //   Two-sided materials become doubleSided meshes.
 // - Point lights have no counterpart in the subset and are listed in a comment.
-// - Extras (a solve's scene.usda): primvars:st from the lightmap UVs (fans merged back into
+// - Extras (a solve's scene.usda): primvars:st1 from the lightmap UVs (fans merged back into
 //   polygons only where their corner UVs agree, so a polygon object's faceVertexCounts may
-//   split an input polygon; a subdivision cage keeps its faces, and gets no st and no
-//   lightmap when its level-0 faces' UVs do not fit them), per-vertex displayColor, and a
-//   per-mesh lightmap Material in /World/Lightmaps (see usd.h).
+//   split an input polygon; a subdivision cage keeps its faces, and gets no st1 and no
+//   lightmap when its level-0 faces' UVs do not fit them), the object's own UVs as
+//   primvars:st, per-vertex displayColor, and one lightmap Material per lightmap file
+//   (an atlas page is shared) in /World/Lightmaps (see usd.h).
 // Float-typed values are written with 9 significant digits (exact for float), matrices with
 // 17 (exact for double).
 #include <algorithm>
@@ -198,7 +199,7 @@ const char* usdScheme(const std::string& scheme) {
 }
 
 /// Writes the Mesh prim; returns whether it bound the lightmap (`lightmapPath`), which needs
-/// primvars:st from the extras.
+/// primvars:st1 from the extras.
 bool writeMesh(std::ostringstream& out, const Object& o, const std::string& primName,
                const Material* material, const std::string& materialPath, const UsdObjectExtras* extra,
                const std::string& lightmapPath) {
@@ -229,7 +230,7 @@ bool writeMesh(std::ostringstream& out, const Object& o, const std::string& prim
         out << in << "rel material:binding = <" << materialPath << ">\n";
     }
     if (extraUvs && !extraUvsFit)
-        out << in << "# dirclust: the lightmap UVs do not fit the cage faces; no primvars:st, no lightmap\n";
+        out << in << "# dirclust: the lightmap UVs do not fit the cage faces; no primvars:st1, no lightmap\n";
     const bool withUvs = !o.uvs.empty();
     const size_t pointCount = o.subdivision ? o.subdivision->cagePositions.size() : o.positions.size();
     if (extra && !extra->vertexColors.empty()) writeDisplayColors(out, in, extra->vertexColors, pointCount);
