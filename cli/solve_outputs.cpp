@@ -102,6 +102,9 @@ ExportSummary writeSolveOutputs(const io::OutputStage& stage, const Scene& scene
         writeRenderExr(stage.path("render.exr"), image, false);
     }
     step("lightmaps", 0.3);
+    // Lightmaps of an earlier solve into this directory (another scene, layout or size)
+    // would sit beside these and mislead; they go when this run's outputs move in.
+    stage.replaceFolder("lightmaps", {".exr", ".png", ".json"});
     std::vector<std::string> lightmapFiles;
     if (options.writeLightmaps) {
         lightmapFiles = io::writeLightmaps(stage, scene, shown, options.lightmaps, &field, gather, &s.lightmaps);

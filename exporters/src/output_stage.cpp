@@ -103,6 +103,28 @@ void OutputStage::commit() {
         for (const fs::path& t : moved) fs::remove(t, e2);
         for (const auto& [target, backup] : setAside) fs::rename(backup, target, e2);
     };
+    // Earlier outputs of replaced folders that this run does not write again go aside too.
+    std::vector<fs::path> stale;
+    for (const auto& [folder, extensions] : m_replaced) {
+        std::error_code e2;
+        if (!fs::is_directory(m_dir / folder, e2)) continue;
+        for (auto it = fs::directory_iterator(m_dir / folder, e2); !e2 && it != fs::directory_iterator(); it.increment(e2)) {
+            if (!it->is_regular_file()) continue;
+            const fs::path rel = fs::relative(it->path(), m_dir);
+            const std::string ext = it->path().extension().string();
+            if (std::find(extensions.begin(), extensions.end(), ext) == extensions.end()) continue;
+            if (!std::binary_search(staged.begin(), staged.end(), rel)) stale.push_back(m_dir / rel);
+        }
+    }
+    for (const fs::path& target : stale) {
+        const fs::path backup = target.string() + aside;
+        fs::rename(target, backup, ec);
+        if (ec) {
+            rollback();
+            throw Error(target.string() + ": cannot remove the earlier output: " + ec.message());
+        }
+        setAside.emplace_back(target, backup);
+    }
     for (const fs::path& rel : staged) {
         const fs::path target = m_dir / rel;
         fs::create_directories(target.parent_path(), ec);
@@ -124,6 +146,10 @@ void OutputStage::commit() {
     }
     for (const auto& entry : setAside) fs::remove(entry.second, ec);
     m_committed = true;
+}
+
+void OutputStage::replaceFolder(const std::string& relative, const std::vector<std::string>& extensions) const {
+    m_replaced.emplace_back(relative, extensions);
 }
 
 void writeFileAtomic(const fs::path& file, const std::string& content) {

@@ -5,6 +5,8 @@
 
 #include <filesystem>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace dirclust::io {
 
@@ -25,6 +27,11 @@ public:
     /// first and put back if any move fails; a target that is a directory is an error
     /// before anything moves.
     void commit();
+    /// Makes commit() also remove the files of folder `relative` (under dir) whose
+    /// extension is one of `extensions` and that this run did not write: the outputs of an
+    /// earlier run that this one replaces (e.g. per-object lightmaps after an atlas).
+    /// They are set aside with the files replaced, so a failed commit puts them back.
+    void replaceFolder(const std::string& relative, const std::vector<std::string>& extensions) const;
     const std::filesystem::path& dir() const { return m_dir; }
 
 private:
@@ -32,6 +39,7 @@ private:
     std::filesystem::path m_stage;
     std::filesystem::path m_created;  ///< topmost directory this stage created, if any
     bool m_committed = false;
+    mutable std::vector<std::pair<std::string, std::vector<std::string>>> m_replaced;  ///< replaceFolder, registered while staging
 };
 
 /// Writes `content` to `file` through a temporary name and a rename.
