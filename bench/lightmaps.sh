@@ -16,7 +16,6 @@ KEEP="${OUT:-}"
 OUT="${OUT:-$(mktemp -d)}"
 [ -n "$KEEP" ] || trap 'rm -rf "$OUT"' EXIT
 mkdir -p "$OUT/cubes" "$OUT/blob"
-source bench/report_value.sh
 median() { sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
 
 "$BIN/dirclust_make_scene" 96000 "$OUT/cubes/scene.json" >/dev/null
@@ -30,9 +29,9 @@ for scene in cubes blob; do
     dir="$OUT/$scene/out$run"
     rm -rf "$dir"
     "$BIN/dirclust" -q solve "$OUT/$scene/scene.json" --out "$dir"
-    solver+=("$(value solver_total "$dir/report.json")")
-    export+=("$(value export "$dir/report.json")")
-    gather+=("$(value final_gather "$dir/report.json" | head -1)")
+    t=$(python3 -c 'import json,sys; t=json.load(open(sys.argv[1]))["timing_s"]; print(t["solver_total"], t["export"], t["final_gather"])' "$dir/report.json")
+    read -r s e g <<<"$t"
+    solver+=("$s"); export+=("$e"); gather+=("$g")
   done
   r="$dir/report.json"
   ms=$(printf '%s\n' "${solver[@]}" | median)
