@@ -503,8 +503,9 @@ TEST(Validate, PovrayCrossCheck) {
         EXPECT_TRUE(fs::exists(dir.path / p["file"].get<std::string>())) << name;
         EXPECT_TRUE(fs::exists(dir.path / p["image"].get<std::string>())) << name;
     }
-    // scene.pov is the solution itself: POV-Ray's render of it matches the solver's render
-    // up to rasterisation (linear vs bilinear interpolation, edge filtering at 64×64).
+    // scene.pov is the solution itself, textured with its gathered atlas pages: POV-Ray's
+    // render of it matches the solver's gathered render up to rasterisation (bilinear texels
+    // of 1e5 texels in all with --quick, edge filtering at 64×64; 3.2% measured).
     EXPECT_LT(runs["baked"]["rel_rms_vs_solver"].get<double>(), 0.06) << runs["baked"];
     // POV-Ray's own radiosity with low settings (3 bounces, 100 rays per sample) is biased
     // dark in a closed box; hold it to the same light, not to accuracy: well under 50%.

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "dirclust/final_gather.h"
 #include "dirclust/io/faces_csv.h"
 #include "dirclust/scene.h"
 #include "dirclust/solution.h"
@@ -182,9 +183,9 @@ struct PovInputs {
     const std::vector<uint8_t>* usable = nullptr;
     const std::vector<float>* referenceImage = nullptr;
     const std::vector<float>* solverImage = nullptr;
-    /// The solver's render of exactly what scene.pov bakes (the smooth field of `solution`,
-    /// no per-pixel gather): the baked render's exporter check; solverImage when null.
-    const std::vector<float>* bakedFieldImage = nullptr;
+    /// The solve's final gather, when it has one: the lightmaps scene.pov reads are gathered
+    /// at their texels like the solver's image at its pixels.
+    const FinalGather* gather = nullptr;
     double displayScale = 1;
     std::string executable;
 };

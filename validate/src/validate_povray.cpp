@@ -11,6 +11,8 @@
 
 #include "dirclust/error.h"
 #include "dirclust/io/exr_image.h"
+#include "dirclust/io/lightmap.h"
+#include "dirclust/io/output_stage.h"
 #include "dirclust/io/pov.h"
 #include "validate_internal.h"
 
@@ -57,7 +59,22 @@ void runPovrayCrossCheck(const PovInputs& in, const std::filesystem::path& dir,
     try {
         jobs.push_back(
             {"physical", "scene_physical.pov", io::povPhysicalScene(*in.scene, options)});
-        jobs.push_back({"baked", "scene.pov", io::povBakedScene(*in.scene, *in.solution, options)});
+        // scene.pov as solve writes it: textured with atlas pages baked here (gathered at
+        // their texels when the solve has a final gather), so POV-Ray's render checks the
+        // lightmaps against the solver's render. --quick bakes a tenth of the texels.
+        io::LightmapOptions lightmaps;
+        lightmaps.targetTexels = in.quick ? 1e5 : 1e6;
+        lightmaps.preview = false;
+        io::LightmapStats stats;
+        std::vector<std::string> files;
+        {
+            io::OutputStage stage(povDir);
+            files = io::writeLightmaps(stage, *in.scene, *in.solution, lightmaps, nullptr, in.gather, &stats);
+            stage.commit();
+        }
+        for (const std::string& f : files) data.files.push_back("povray/" + f);
+        const std::vector<io::LightmapBinding> bindings = io::lightmapBindings(*in.scene, lightmaps, files, stats.layout);
+        jobs.push_back({"baked", "scene.pov", io::povBakedScene(*in.scene, *in.solution, options, nullptr, &bindings)});
     } catch (const Error& e) {
         data.povrayReason = std::string("not available: the POV-Ray exporter failed: ") + e.what();
         return;
@@ -114,9 +131,7 @@ void runPovrayCrossCheck(const PovInputs& in, const std::filesystem::path& dir,
         row.ran = true;
         row.status = "ok";
         row.relativeRmsVsReference = maskedRelativeRms(image.rgb, *in.referenceImage, *in.usable);
-        const std::vector<float>& solverImage =
-            row.name == "baked" && in.bakedFieldImage ? *in.bakedFieldImage : *in.solverImage;
-        row.relativeRmsVsSolver = maskedRelativeRms(image.rgb, solverImage, *in.usable);
+        row.relativeRmsVsSolver = maskedRelativeRms(image.rgb, *in.solverImage, *in.usable);
         row.resolvable = *row.relativeRmsVsReference >= limit;
         row.image = "images/povray_" + row.name + ".png";
         writePng(dir / row.image, in.width, in.height, toneMap(image.rgb, in.displayScale));

@@ -670,15 +670,7 @@ ValidationOutcome runValidation(const ValidateOptions& options, const std::files
             in.usable = &usable;
             in.referenceImage = &referenceImage;
             in.solverImage = &solverImage;
-            // scene.pov bakes the gathered leaf means as vertex colours: its exporter check is
-            // against the solver's render of the same field, not of the per-pixel gather.
-            std::vector<float> bakedFieldImage;
-            if (defaultSolution.gather) {
-                bakedFieldImage = renderSolution(scene, defaultSolution.shown(), *camera, data.width, data.height,
-                                                 renderOptions)
-                                      .rgb;
-                in.bakedFieldImage = &bakedFieldImage;
-            }
+            in.gather = defaultSolution.gather.get();
             in.displayScale = scale;
             in.executable = data.povrayExecutable;
             runPovrayCrossCheck(in, dir, data);
