@@ -770,17 +770,7 @@ private:
 
     void finish(Scene& scene) const {
         if (scene.faceCount() == 0 && scene.lights.empty()) throw Error(m_file + ": nothing to solve (no surfaces)");
-        const bool emitterObject = std::any_of(scene.objects.begin(), scene.objects.end(), [&](const Object& o) {
-            return o.material < scene.materials.size() && scene.materials[o.material].isEmitter() && !o.faces.empty();
-        });
-        const bool emitterLight = std::any_of(scene.lights.begin(), scene.lights.end(), [](const Light& l) {
-            if (l.type == LightType::ShDistribution)
-                return std::any_of(l.shCoefficients.begin(), l.shCoefficients.end(), [](const Rgb& c) { return !c.isBlack(); });
-            return !l.intensity.isBlack();
-        });
-        if (!emitterObject && !emitterLight)
-            scene.warnings.push_back(m_file + ": no emitters (no object has an emissive material and no light "
-                                              "emits): the solution will be black");
+        warnIfNothingEmits(scene, m_file);
     }
 
     std::string m_file;
@@ -795,11 +785,30 @@ Scene parseSceneJson(const std::string& text, const std::filesystem::path& path)
     return SceneParser(path).parse(text);
 }
 
+void warnIfNothingEmits(Scene& scene, const std::string& file) {
+    const bool emitterObject = std::any_of(scene.objects.begin(), scene.objects.end(), [&](const Object& o) {
+        return o.material < scene.materials.size() && scene.materials[o.material].isEmitter() && !o.faces.empty();
+    });
+    const bool emitterLight = std::any_of(scene.lights.begin(), scene.lights.end(), [](const Light& l) {
+        if (l.type == LightType::ShDistribution)
+            return std::any_of(l.shCoefficients.begin(), l.shCoefficients.end(), [](const Rgb& c) { return !c.isBlack(); });
+        return !l.intensity.isBlack();
+    });
+    if (!emitterObject && !emitterLight)
+        scene.warnings.push_back(file + ": no emitters (no object has an emissive material and no light "
+                                        "emits): the solution will be black");
+}
+
 Scene loadScene(const std::filesystem::path& path) {
     std::string extension = path.extension().string();
     std::transform(extension.begin(), extension.end(), extension.begin(),
                    [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-    if (extension == ".usda") return loadUsdScene(path);
+    if (extension == ".usda") {
+        // A whole stage as the scene: warned like a scene file when nothing in it emits.
+        Scene scene = loadUsdScene(path);
+        warnIfNothingEmits(scene, path.string());
+        return scene;
+    }
     if (extension != ".json")
         throw Error(path.string() + ": unsupported scene format " + quote(extension) + " (expected .json or .usda)");
     detail::checkRegularFile(path);

@@ -785,5 +785,15 @@ TEST(UsdInScene, JsonUsdObjectAndUsdaAsTheWholeScene) {
     EXPECT_EQ(s.materials.at(floor.material).name, "stage/default");
 }
 
+// A .usda stage as the whole scene is warned of like a scene file when nothing emits
+// (z_up_stage.usda has no emissive material), and not when something does.
+TEST(UsdInScene, AStageThatEmitsNothingIsWarnedOf) {
+    const Scene dark = loadScene(kData + "z_up_stage.usda");
+    ASSERT_FALSE(dark.warnings.empty());
+    EXPECT_NE(dark.warnings.back().find("z_up_stage.usda: no emitters"), std::string::npos) << dark.warnings.back();
+    const Scene lit = loadScene(kData + "preview_surface.usda");
+    for (const std::string& w : lit.warnings) EXPECT_EQ(w.find("no emitters"), std::string::npos) << w;
+}
+
 }  // namespace
 }  // namespace dirclust::io

@@ -13,6 +13,10 @@ namespace dirclust::io {
 /// Throws dirclust::Error naming the file, key path or line, and value.
 Scene loadScene(const std::filesystem::path& path);
 
+/// Adds to scene.warnings "FILE: no emitters (...)" when no object with faces has an
+/// emissive material and no light emits: the solution would be black.
+void warnIfNothingEmits(Scene& scene, const std::string& file);
+
 /// Parses a dirclust-scene/1 document from text; `path` names it in messages and resolves
 /// relative file references.
 Scene parseSceneJson(const std::string& text, const std::filesystem::path& path);
