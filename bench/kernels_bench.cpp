@@ -86,7 +86,7 @@ std::unique_ptr<Impl> buildImpl(const Scene& scene, const SolverOptions& options
     double eps = options.epsilon * std::max(1.0, options.epsilonStartFactor);
     for (;;) {
         const bool refined = d.refinePass(eps, 0);
-        d.collectLeaves();
+        d.h.collectLeaves();
         d.sortLinks();
         d.computeClosure();
         for (int sweep = 0; sweep < 4; ++sweep) {
@@ -155,11 +155,11 @@ BENCHMARK(BM_ShAddTangentSphere)->ArgName("order")->Arg(2)->Arg(4)->Arg(8)->Arg(
 void BM_ClusterProjectedArea(benchmark::State& state) {
     Impl& d = builtImpl(int(state.range(0)));
     const std::vector<Vec3>& directions = randomDirections();
-    const uint32_t clusterCount = uint32_t(d.clusters.size());
+    const uint32_t clusterCount = uint32_t(d.h.clusters.size());
     uint32_t c = 0;
     size_t i = 0;
     for (auto _ : state) {
-        benchmark::DoNotOptimize(d.projectedArea(makeRef(NodeKind::Cluster, c), directions[i++ & 4095]));
+        benchmark::DoNotOptimize(d.h.projectedArea(makeRef(NodeKind::Cluster, c), directions[i++ & 4095]));
         if (++c == clusterCount) c = 0;
     }
     state.SetItemsProcessed(int64_t(state.iterations()));
@@ -171,11 +171,11 @@ void BM_ClusterIntensity(benchmark::State& state) {
     Impl& d = builtImpl(int(state.range(0)));
     const bool unit = state.range(1) != 0;
     const std::vector<Vec3>& directions = randomDirections();
-    const uint32_t clusterCount = uint32_t(d.clusters.size());
+    const uint32_t clusterCount = uint32_t(d.h.clusters.size());
     uint32_t c = 0;
     size_t i = 0;
     for (auto _ : state) {
-        benchmark::DoNotOptimize(d.intensity(makeRef(NodeKind::Cluster, c), directions[i++ & 4095], unit));
+        benchmark::DoNotOptimize(d.h.intensity(makeRef(NodeKind::Cluster, c), directions[i++ & 4095], unit));
         if (++c == clusterCount) c = 0;
     }
     state.SetItemsProcessed(int64_t(state.iterations()));
@@ -263,9 +263,9 @@ void BM_PushPull(benchmark::State& state) {
         d.pushPull(false);
         benchmark::ClobberMemory();
     }
-    state.SetItemsProcessed(int64_t(state.iterations()) * int64_t(d.leaves.size()));
-    state.counters["leaves"] = double(d.leaves.size());
-    state.counters["elements"] = double(d.elements.size());
+    state.SetItemsProcessed(int64_t(state.iterations()) * int64_t(d.h.leaves.size()));
+    state.counters["leaves"] = double(d.h.leaves.size());
+    state.counters["elements"] = double(d.h.elements.size());
     state.counters["links"] = double(d.links.size());
 }
 BENCHMARK(BM_PushPull)->ArgName("threads")->Arg(1)->Arg(0)->UseRealTime()->Unit(benchmark::kMillisecond);
@@ -289,8 +289,8 @@ const RayFixture& rayFixture() {
         RayFixture f;
         // The solver's own normalised frame (Impl::chooseFrame).
         const Impl& frame = builtImpl(2);
-        f.origin = frame.worldOrigin;
-        f.scale = frame.worldScale;
+        f.origin = frame.h.worldOrigin;
+        f.scale = frame.h.worldScale;
         for (const Object& o : scene.objects) {
             const uint32_t base = uint32_t(f.vertices.size() / 3);
             for (const Vec3& p : o.positions) {

@@ -45,9 +45,9 @@ void Impl::sortLinks(bool releaseBuffers) {
             receivers.push_back(links[i].receiver);
         }
     linkBegin.push_back(uint32_t(links.size()));
-    clusterLinkBegin.assign(clusters.size() + 1, 0);
+    clusterLinkBegin.assign(h.clusters.size() + 1, 0);
     // Cluster refs sort after element refs (kind bits), so each cluster's links are one run.
-    std::vector<uint32_t> counts(clusters.size(), 0);
+    std::vector<uint32_t> counts(h.clusters.size(), 0);
     uint32_t firstClusterLink = uint32_t(links.size());
     for (uint32_t i = 0; i < links.size(); ++i)
         if (refKind(links[i].receiver) == NodeKind::Cluster) {
@@ -55,11 +55,11 @@ void Impl::sortLinks(bool releaseBuffers) {
             ++counts[refIndex(links[i].receiver)];
         }
     uint32_t acc = firstClusterLink;
-    for (size_t c = 0; c < clusters.size(); ++c) {
+    for (size_t c = 0; c < h.clusters.size(); ++c) {
         clusterLinkBegin[c] = acc;
         acc += counts[c];
     }
-    clusterLinkBegin[clusters.size()] = acc;
+    clusterLinkBegin[h.clusters.size()] = acc;
     impulse.assign(links.size(), {0, 0, 0});
     // Direction and source kind of each cluster-receiver link, packed for the push.
     this->firstClusterLink = firstClusterLink;
@@ -76,16 +76,16 @@ void Impl::sortLinks(bool releaseBuffers) {
 }
 
 void Impl::gather(bool unit) {
-    const size_t n = size_t(shCount(clusterOrder));
+    const size_t n = size_t(shCount(h.clusterOrder));
     const bool stored = options.gather == GatherMode::StoredIncoming;
     if (stored) {
-        std::fill(clusterStored.begin(), clusterStored.end(), 0.0);
-        std::fill(clusterStoredLight.begin(), clusterStoredLight.end(), 0.0);
+        std::fill(h.clusterStored.begin(), h.clusterStored.end(), 0.0);
+        std::fill(h.clusterStoredLight.begin(), h.clusterStoredLight.end(), 0.0);
     }
-    for (Element& e : elements) e.gatheredExact = e.gatheredSurface = e.gatheredLight = Rgb();
+    for (Element& e : h.elements) e.gatheredExact = e.gatheredSurface = e.gatheredLight = Rgb();
     if (!unit) {
-        std::fill(glossyIncident.begin(), glossyIncident.end(), 0.0);
-        std::fill(glossyIncidentLight.begin(), glossyIncidentLight.end(), 0.0);
+        std::fill(h.glossyIncident.begin(), h.glossyIncident.end(), 0.0);
+        std::fill(h.glossyIncidentLight.begin(), h.glossyIncidentLight.end(), 0.0);
     }
     tbb::parallel_for(tbb::blocked_range<size_t>(0, receivers.size(), 16), [&](const tbb::blocked_range<size_t>& range) {
         double y[shCount(kMaxShOrder)];
@@ -97,33 +97,33 @@ void Impl::gather(bool unit) {
                 if (unit && fromLight) continue;
                 const Vec3 w{l.direction[0], l.direction[1], l.direction[2]};
                 if (l.kind == LinkKind::Exact) {
-                    const Element& es = elements[refIndex(l.source)];
-                    Element& er = elements[refIndex(r)];
+                    const Element& es = h.elements[refIndex(l.source)];
+                    Element& er = h.elements[refIndex(r)];
                     er.gatheredExact += (unit ? Rgb(1.0) : es.radiosity) * double(l.transfer);
                     continue;
                 }
-                const Rgb perp = intensity(l.source, w, unit) * double(l.transfer);
+                const Rgb perp = h.intensity(l.source, w, unit) * double(l.transfer);
                 if (refKind(r) == NodeKind::Element) {
-                    Element& er = elements[refIndex(r)];
+                    Element& er = h.elements[refIndex(r)];
                     const Rgb e = perp * std::max(0.0, -dot(er.normal, w));
                     if (fromLight) er.gatheredLight += e;
                     else er.gatheredSurface += e;
                     if (!unit && er.glossy >= 0) {
                         // A glossy receiver keeps the direction: D += E⊥ Y(ω).
                         const size_t slot = size_t(er.glossy);
-                        const int order = glossyOrder[slot];
+                        const int order = h.glossyOrder[slot];
                         const size_t gn = size_t(shCount(order));
                         shEvaluate(order, w, y);
-                        double* D = &(fromLight ? glossyIncidentLight : glossyIncident)[glossyOffset[slot]];
+                        double* D = &(fromLight ? h.glossyIncidentLight : h.glossyIncident)[h.glossyOffset[slot]];
                         for (int ch = 0; ch < 3; ++ch)
                             for (size_t i = 0; i < gn; ++i) D[size_t(ch) * gn + i] += perp[ch] * y[i];
                     }
                 } else if (!stored) {
                     impulse[li] = {perp.r, perp.g, perp.b};
                 } else {
-                    shEvaluate(clusterOrder, w, y);
-                    double* D = fromLight ? &clusterStoredLight[size_t(refIndex(r)) * 3 * n]
-                                          : &clusterStored[size_t(refIndex(r)) * 3 * n];
+                    shEvaluate(h.clusterOrder, w, y);
+                    double* D = fromLight ? &h.clusterStoredLight[size_t(refIndex(r)) * 3 * n]
+                                          : &h.clusterStored[size_t(refIndex(r)) * 3 * n];
                     for (int ch = 0; ch < 3; ++ch)
                         for (size_t i = 0; i < n; ++i) D[size_t(ch) * n + i] += perp[ch] * y[i];
                 }
@@ -143,7 +143,7 @@ void Impl::pushFromClusters(uint32_t leafCluster, const Vec3& nrm, Rgb& surface,
     // compiler storing them at every link), and the links' directions from the compact
     // pushDirection array (a quarter of a Link's bytes: this loop is memory-bound).
     double s0 = 0, s1 = 0, s2 = 0, l0 = 0, l1 = 0, l2 = 0;
-    for (uint32_t c = leafCluster; c != stop; c = clusters[c].parent) {
+    for (uint32_t c = leafCluster; c != stop; c = h.clusters[c].parent) {
         const uint32_t end = clusterLinkBegin[c + 1];
         for (uint32_t li = clusterLinkBegin[c]; li < end; ++li) {
             const std::array<float, 4>& d = pushDirection[li - firstClusterLink];
@@ -173,15 +173,15 @@ void Impl::pushFromClusters(uint32_t leafCluster, const Vec3& nrm, Rgb& surface,
 }
 
 void Impl::pushPull(bool unit) {
-    const size_t n = size_t(shCount(clusterOrder));
+    const size_t n = size_t(shCount(h.clusterOrder));
     const bool stored = options.gather == GatherMode::StoredIncoming;
     if (stored) {
         // Push the stored distributions down once (pre-order: parents before children).
-        for (size_t c = 1; c < clusters.size(); ++c) {
-            const size_t p = clusters[c].parent;
+        for (size_t c = 1; c < h.clusters.size(); ++c) {
+            const size_t p = h.clusters[c].parent;
             for (size_t i = 0; i < 3 * n; ++i) {
-                clusterStored[c * 3 * n + i] += clusterStored[p * 3 * n + i];
-                clusterStoredLight[c * 3 * n + i] += clusterStoredLight[p * 3 * n + i];
+                h.clusterStored[c * 3 * n + i] += h.clusterStored[p * 3 * n + i];
+                h.clusterStoredLight[c * 3 * n + i] += h.clusterStoredLight[p * 3 * n + i];
             }
         }
     }
@@ -195,7 +195,7 @@ void Impl::pushPull(bool unit) {
     // a time, instead of once per root: on `cubes` (six normals) the push was a tenth of
     // the solve.
     bool rootsFirst = !stored;
-    for (size_t i = 0; rootsFirst && i < roots.size(); ++i) rootsFirst = roots[i] == i;  // root i is element i
+    for (size_t i = 0; rootsFirst && i < h.roots.size(); ++i) rootsFirst = h.roots[i] == i;  // root i is element i
     std::vector<std::array<Rgb, 2>> rootPush;
     if (rootsFirst) {
         slotPush.resize(slotNormal.size());
@@ -204,7 +204,7 @@ void Impl::pushPull(bool unit) {
                               [&](const tbb::blocked_range<size_t>& range) {
                 double y[shCount(kMaxShOrder)];
                 for (size_t j = range.begin(); j != range.end(); ++j) {
-                    const uint32_t c = slotCluster[j], p = clusters[c].parent;
+                    const uint32_t c = slotCluster[j], p = h.clusters[c].parent;
                     Rgb s, l;
                     if (slotParent[j] != kNone) {
                         s = slotPush[slotParent[j]][0];
@@ -217,11 +217,11 @@ void Impl::pushPull(bool unit) {
                 }
             });
         }
-        rootPush.resize(roots.size());
-        tbb::parallel_for(tbb::blocked_range<size_t>(0, roots.size(), 64), [&](const tbb::blocked_range<size_t>& range) {
+        rootPush.resize(h.roots.size());
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, h.roots.size(), 64), [&](const tbb::blocked_range<size_t>& range) {
             double y[shCount(kMaxShOrder)];
             for (size_t r = range.begin(); r != range.end(); ++r) {
-                const Element& e = elements[r];
+                const Element& e = h.elements[r];
                 if (e.cluster == kNone) continue;
                 // The clusters below the first one with slots, then that one's slot.
                 const uint32_t slot = rootSlot[r];
@@ -235,48 +235,48 @@ void Impl::pushPull(bool unit) {
             }
         });
     }
-    if (!unit) closureAdded.assign(leaves.size(), 0.0);
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size(), 64), [&](const tbb::blocked_range<size_t>& range) {
+    if (!unit) closureAdded.assign(h.leaves.size(), 0.0);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, h.leaves.size(), 64), [&](const tbb::blocked_range<size_t>& range) {
         double y[shCount(kMaxShOrder)];
         std::vector<double> gs, gl;  // a glossy leaf's total incident D (surface, lights)
         for (size_t k = range.begin(); k != range.end(); ++k) {
-            Element& leaf = elements[leaves[k]];
+            Element& leaf = h.elements[h.leaves[k]];
             const bool glossyLeaf = !unit && leaf.glossy >= 0;
             size_t gn = 0;
             int gorder = 0;
             if (glossyLeaf) {
-                gorder = glossyOrder[size_t(leaf.glossy)];
+                gorder = h.glossyOrder[size_t(leaf.glossy)];
                 gn = size_t(shCount(gorder));
                 gs.assign(3 * gn, 0.0);
                 gl.assign(3 * gn, 0.0);
-                for (uint32_t e = leaves[k]; e != kNone; e = elements[e].parent) {
-                    const int32_t slot = elements[e].glossy;
+                for (uint32_t e = h.leaves[k]; e != kNone; e = h.elements[e].parent) {
+                    const int32_t slot = h.elements[e].glossy;
                     if (slot < 0) continue;
                     for (size_t i = 0; i < 3 * gn; ++i) {
-                        gs[i] += glossyIncident[glossyOffset[size_t(slot)] + i];
-                        gl[i] += glossyIncidentLight[glossyOffset[size_t(slot)] + i];
+                        gs[i] += h.glossyIncident[h.glossyOffset[size_t(slot)] + i];
+                        gl[i] += h.glossyIncidentLight[h.glossyOffset[size_t(slot)] + i];
                     }
                 }
             }
             Rgb exact, surface, light;
-            uint32_t root = leaves[k];
-            for (uint32_t e = leaves[k]; e != kNone; e = elements[e].parent) {
-                exact += elements[e].gatheredExact;
-                surface += elements[e].gatheredSurface;
-                light += elements[e].gatheredLight;
+            uint32_t root = h.leaves[k];
+            for (uint32_t e = h.leaves[k]; e != kNone; e = h.elements[e].parent) {
+                exact += h.elements[e].gatheredExact;
+                surface += h.elements[e].gatheredSurface;
+                light += h.elements[e].gatheredLight;
                 root = e;
             }
             const Vec3 nrm = leaf.normal;
-            const uint32_t leafCluster = elements[root].cluster;
+            const uint32_t leafCluster = h.elements[root].cluster;
             if (leafCluster != kNone) {
                 if (stored) {
-                    shEvaluate(clusterOrder, nrm, y);
+                    shEvaluate(h.clusterOrder, nrm, y);
                     for (int ch = 0; ch < 3; ++ch) {
                         double s = 0, sl = 0;
-                        const double* D = &clusterStored[(size_t(leafCluster) * 3 + size_t(ch)) * n];
-                        const double* DL = &clusterStoredLight[(size_t(leafCluster) * 3 + size_t(ch)) * n];
-                        for (int l = 0; l <= clusterOrder; ++l) {
-                            const double a = clusterTangent[size_t(l)] * ((l & 1) ? -1.0 : 1.0);
+                        const double* D = &h.clusterStored[(size_t(leafCluster) * 3 + size_t(ch)) * n];
+                        const double* DL = &h.clusterStoredLight[(size_t(leafCluster) * 3 + size_t(ch)) * n];
+                        for (int l = 0; l <= h.clusterOrder; ++l) {
+                            const double a = h.clusterTangent[size_t(l)] * ((l & 1) ? -1.0 : 1.0);
                             for (int m = -l; m <= l; ++m) {
                                 s += a * y[shIndex(l, m)] * D[shIndex(l, m)];
                                 sl += a * y[shIndex(l, m)] * DL[shIndex(l, m)];
@@ -294,7 +294,7 @@ void Impl::pushPull(bool unit) {
                         }
                     }
                 } else if (!glossyLeaf && rootsFirst && root < rootPush.size() &&
-                           dot(nrm, elements[root].normal) >= kSameNormal) {
+                           dot(nrm, h.elements[root].normal) >= kSameNormal) {
                     surface += rootPush[root][0];
                     light += rootPush[root][1];
                 } else {
@@ -313,9 +313,9 @@ void Impl::pushPull(bool unit) {
                 if (glossyLeaf) {
                     glossyOutgoing(uint32_t(leaf.glossy), gs.data(), gl.data(), leaf.closure);
                     // A glossy element's radiosity is its exitance: ∫ I dω / A = √(4π) I_00 / A.
-                    const size_t o = glossyOffset[size_t(leaf.glossy)];
+                    const size_t o = h.glossyOffset[size_t(leaf.glossy)];
                     for (int ch = 0; ch < 3; ++ch)
-                        leaf.radiosity[ch] = std::sqrt(4 * kPi) * glossyOut[o + size_t(ch) * gn] / leaf.area;
+                        leaf.radiosity[ch] = std::sqrt(4 * kPi) * h.glossyOut[o + size_t(ch) * gn] / leaf.area;
                 } else {
                     leaf.radiosity = leaf.emitted + leaf.rho * leaf.irradiance;
                 }
@@ -329,13 +329,13 @@ void Impl::pushPull(bool unit) {
 
 void Impl::pullElements() {
     // Children were created after their parents, so a reverse sweep is bottom-up.
-    for (size_t i = elements.size(); i-- > 0;) {
-        Element& e = elements[i];
+    for (size_t i = h.elements.size(); i-- > 0;) {
+        Element& e = h.elements[i];
         if (e.childCount == 0) continue;
         Rgb b, irr;
         double area = 0;
         for (uint32_t k = 0; k < e.childCount; ++k) {
-            const Element& c = elements[e.firstChild + k];
+            const Element& c = h.elements[e.firstChild + k];
             b += c.radiosity * c.area;
             irr += c.irradiance * c.area;
             area += c.area;
@@ -344,54 +344,33 @@ void Impl::pullElements() {
         e.irradiance = area > 0 ? irr / area : Rgb();
         if (e.glossy >= 0) {
             // A parent's intensity is the sum of its children's (same material and order).
-            const size_t n3 = 3 * size_t(shCount(glossyOrder[size_t(e.glossy)]));
-            double* out = &glossyOut[glossyOffset[size_t(e.glossy)]];
+            const size_t n3 = 3 * size_t(shCount(h.glossyOrder[size_t(e.glossy)]));
+            double* out = &h.glossyOut[h.glossyOffset[size_t(e.glossy)]];
             std::fill(out, out + n3, 0.0);
             for (uint32_t k = 0; k < e.childCount; ++k) {
-                const int32_t cs = elements[e.firstChild + k].glossy;
-                for (size_t i = 0; i < n3; ++i) out[i] += glossyOut[glossyOffset[size_t(cs)] + i];
+                const int32_t cs = h.elements[e.firstChild + k].glossy;
+                for (size_t i = 0; i < n3; ++i) out[i] += h.glossyOut[h.glossyOffset[size_t(cs)] + i];
             }
-            updateClampScale(uint32_t(e.glossy));
+            h.updateClampScale(uint32_t(e.glossy));
         }
     }
 }
 
 void Impl::glossyOutgoing(uint32_t slot, const double* incidentSurface, const double* incidentLight, float closure) {
-    const Element& e = elements[glossyElement[slot]];
-    const GlossyTransfer& transfer = *glossyMaterials[e.material].transfer;
-    const int order = glossyOrder[slot];
+    const Element& e = h.elements[h.glossyElement[slot]];
+    const GlossyTransfer& transfer = *h.glossyMaterials[e.material].transfer;
+    const int order = h.glossyOrder[slot];
     const size_t n = size_t(shCount(order));
     double D[shCount(kMaxShOrder)], I[shCount(kMaxShOrder)];
-    double* out = &glossyOut[glossyOffset[slot]];
+    double* out = &h.glossyOut[h.glossyOffset[slot]];
     for (int ch = 0; ch < 3; ++ch) {
         for (size_t i = 0; i < n; ++i) D[i] = incidentSurface[size_t(ch) * n + i] * double(closure) + incidentLight[size_t(ch) * n + i];
-        transfer.apply(ch, *frames[glossyFrame[slot]], e.area, D, I);
+        transfer.apply(ch, *h.frames[h.glossyFrame[slot]], e.area, D, I);
         double* o = out + size_t(ch) * n;
         for (size_t i = 0; i < n; ++i) o[i] = I[i];
         shAddTangentSphere(order, e.normal, e.emitted[ch] * e.area * kInvPi, o);
     }
-    updateClampScale(slot);
-}
-
-void Impl::updateClampScale(uint32_t slot) {
-    const int order = glossyOrder[slot];
-    const size_t n = size_t(shCount(order));
-    const ShQuadrature& q = *glossyQuadrature[size_t(order)];
-    const double* out = &glossyOut[glossyOffset[slot]];
-    double y[shCount(kMaxShOrder)];
-    std::array<double, 3> clamped{0, 0, 0};
-    for (size_t k = 0; k < q.size(); ++k) {
-        shEvaluate(order, q.direction(k), y);
-        for (int ch = 0; ch < 3; ++ch) {
-            double v = 0;
-            for (size_t i = 0; i < n; ++i) v += out[size_t(ch) * n + i] * y[i];
-            clamped[size_t(ch)] += q.weight(k) * std::max(0.0, v);
-        }
-    }
-    for (int ch = 0; ch < 3; ++ch) {
-        const double power = std::sqrt(4 * kPi) * out[size_t(ch) * n];
-        glossyClampScale[slot][size_t(ch)] = clamped[size_t(ch)] > 0 && power > 0 ? std::min(1.0, power / clamped[size_t(ch)]) : 1.0;
-    }
+    h.updateClampScale(slot);
 }
 
 void Impl::buildNormalSlots() {
@@ -403,28 +382,28 @@ void Impl::buildNormalSlots() {
     slotNormal.clear();
     slotCluster.clear();
     slotParent.clear();
-    std::vector<std::vector<Vec3>> normals(clusters.size());
-    std::vector<uint8_t> tooMany(clusters.size(), 0);
-    std::vector<uint32_t> slotBegin(clusters.size(), kNone);
+    std::vector<std::vector<Vec3>> normals(h.clusters.size());
+    std::vector<uint8_t> tooMany(h.clusters.size(), 0);
+    std::vector<uint32_t> slotBegin(h.clusters.size(), kNone);
     auto find = [](const std::vector<Vec3>& list, const Vec3& n) {
         for (size_t k = 0; k < list.size(); ++k)
             if (dot(list[k], n) >= kSameNormal) return uint32_t(k);
         return kNone;
     };
     // Slots are appended deepest level first; levelEnd[d] is where level d's end.
-    std::vector<uint32_t> levelEnd(clusterLevels.size(), 0);
-    for (size_t depth = clusterLevels.size(); depth-- > 0;) {
-        for (const uint32_t ci : clusterLevels[depth]) {
-            const Cluster& c = clusters[ci];
+    std::vector<uint32_t> levelEnd(h.clusterLevels.size(), 0);
+    for (size_t depth = h.clusterLevels.size(); depth-- > 0;) {
+        for (const uint32_t ci : h.clusterLevels[depth]) {
+            const Cluster& c = h.clusters[ci];
             std::vector<Vec3>& list = normals[ci];
             auto merge = [&](const Vec3& n) {
                 if (find(list, n) == kNone) list.push_back(n);
                 if (list.size() > kMaxSlots) tooMany[ci] = 1;
             };
             for (uint32_t k = 0; k < c.childCount && !tooMany[ci]; ++k) {
-                const NodeRef child = clusterChildren[c.firstChild + k];
+                const NodeRef child = h.clusterChildren[c.firstChild + k];
                 if (refKind(child) == NodeKind::Element) {
-                    merge(elements[refIndex(child)].normal);
+                    merge(h.elements[refIndex(child)].normal);
                     continue;
                 }
                 const uint32_t cc = refIndex(child);
@@ -441,7 +420,7 @@ void Impl::buildNormalSlots() {
             }
             // The children's lists are not needed any more; their slots get this cluster's.
             for (uint32_t k = 0; k < c.childCount; ++k) {
-                const NodeRef child = clusterChildren[c.firstChild + k];
+                const NodeRef child = h.clusterChildren[c.firstChild + k];
                 if (refKind(child) != NodeKind::Cluster) continue;
                 const uint32_t cc = refIndex(child);
                 if (slotBegin[cc] != kNone && slotBegin[ci] != kNone)
@@ -454,11 +433,11 @@ void Impl::buildNormalSlots() {
         levelEnd[depth] = uint32_t(slotNormal.size());
     }
     // Each root's first cluster with slots, and its slot there.
-    rootSlot.assign(roots.size(), kNone);
-    for (size_t r = 0; r < roots.size(); ++r) {
-        const Element& e = elements[roots[r]];
+    rootSlot.assign(h.roots.size(), kNone);
+    for (size_t r = 0; r < h.roots.size(); ++r) {
+        const Element& e = h.elements[h.roots[r]];
         uint32_t c = e.cluster;
-        while (c != kNone && slotBegin[c] == kNone) c = clusters[c].parent;
+        while (c != kNone && slotBegin[c] == kNone) c = h.clusters[c].parent;
         if (c == kNone) continue;
         for (uint32_t j = slotBegin[c]; j < slotNormal.size() && slotCluster[j] == c; ++j)
             if (dot(slotNormal[j], e.normal) >= kSameNormal) {
@@ -469,14 +448,14 @@ void Impl::buildNormalSlots() {
     // Renumber the slots level by level, level 0 first (the order the push runs them in).
     const size_t count = slotNormal.size();
     std::vector<uint32_t> renumber(count);
-    levelSlotBegin.assign(clusterLevels.size() + 1, 0);
+    levelSlotBegin.assign(h.clusterLevels.size() + 1, 0);
     size_t at = 0;
-    for (size_t d = 0; d < clusterLevels.size(); ++d) {
-        const uint32_t begin = d + 1 < clusterLevels.size() ? levelEnd[d + 1] : 0;
+    for (size_t d = 0; d < h.clusterLevels.size(); ++d) {
+        const uint32_t begin = d + 1 < h.clusterLevels.size() ? levelEnd[d + 1] : 0;
         levelSlotBegin[d] = uint32_t(at);
         for (uint32_t j = begin; j < levelEnd[d]; ++j) renumber[j] = uint32_t(at++);
     }
-    levelSlotBegin[clusterLevels.size()] = uint32_t(at);
+    levelSlotBegin[h.clusterLevels.size()] = uint32_t(at);
     std::vector<Vec3> slotNormals(count);
     std::vector<uint32_t> owners(count), parents(count);
     for (size_t j = 0; j < count; ++j) {
@@ -493,22 +472,13 @@ void Impl::buildNormalSlots() {
 
 void Impl::pullClusters(bool unit) {
     (void)unit;
-    std::fill(clusterIntensity.begin(), clusterIntensity.end(), 0.0);
-    std::fill(clusterImax.begin(), clusterImax.end(), 0.0);
+    std::fill(h.clusterIntensity.begin(), h.clusterIntensity.end(), 0.0);
+    std::fill(h.clusterImax.begin(), h.clusterImax.end(), 0.0);
     // Bottom-up, one tree level at a time: the clusters of a level are independent (each
     // writes only its own distribution, from children one level down), so a level is one
     // parallel loop and the sums keep their order whatever the thread count.
-    size_t counted = 0;
-    for (const auto& level : clusterLevels) counted += level.size();
-    if (counted != clusters.size()) {
-        clusterLevels.clear();
-        for (uint32_t ci = 0; ci < clusters.size(); ++ci) {
-            if (clusters[ci].depth >= clusterLevels.size()) clusterLevels.resize(size_t(clusters[ci].depth) + 1);
-            clusterLevels[clusters[ci].depth].push_back(ci);
-        }
-    }
-    for (size_t depth = clusterLevels.size(); depth-- > 0;) {
-        const std::vector<uint32_t>& level = clusterLevels[depth];
+    for (size_t depth = h.clusterLevels.size(); depth-- > 0;) {
+        const std::vector<uint32_t>& level = h.clusterLevels[depth];
         tbb::parallel_for(tbb::blocked_range<size_t>(0, level.size(), 64), [&](const tbb::blocked_range<size_t>& range) {
             for (size_t k = range.begin(); k != range.end(); ++k) pullCluster(level[k]);
         });
@@ -518,43 +488,43 @@ void Impl::pullClusters(bool unit) {
 void Impl::pullCluster(uint32_t ci) {
     double y[shCount(kMaxShOrder)];
     {
-        const Cluster& c = clusters[ci];
-        const size_t n = size_t(shCount(clusterIntensityOrder[ci]));
-        double* I = &clusterIntensity[clusterIntensityOffset[ci]];
-        double* M = &clusterImax[ci * 3];
+        const Cluster& c = h.clusters[ci];
+        const size_t n = size_t(shCount(h.clusterIntensityOrder[ci]));
+        double* I = &h.clusterIntensity[h.clusterIntensityOffset[ci]];
+        double* M = &h.clusterImax[ci * 3];
         for (uint32_t k = 0; k < c.childCount; ++k) {
-            const NodeRef child = clusterChildren[c.firstChild + k];
+            const NodeRef child = h.clusterChildren[c.firstChild + k];
             if (refKind(child) == NodeKind::Cluster) {
                 // Orders nest (index l(l+1)+m): a lower-order child fills the first entries.
                 const size_t cc = refIndex(child);
-                const size_t nc = size_t(shCount(clusterIntensityOrder[cc]));
-                const double* Ic = &clusterIntensity[clusterIntensityOffset[cc]];
+                const size_t nc = size_t(shCount(h.clusterIntensityOrder[cc]));
+                const double* Ic = &h.clusterIntensity[h.clusterIntensityOffset[cc]];
                 for (int ch = 0; ch < 3; ++ch)
                     for (size_t i = 0; i < nc; ++i) I[size_t(ch) * n + i] += Ic[size_t(ch) * nc + i];
-                for (int ch = 0; ch < 3; ++ch) M[ch] += clusterImax[cc * 3 + size_t(ch)];
+                for (int ch = 0; ch < 3; ++ch) M[ch] += h.clusterImax[cc * 3 + size_t(ch)];
                 continue;
             }
-            const Element& e = elements[refIndex(child)];
+            const Element& e = h.elements[refIndex(child)];
             if (e.glossy >= 0) {
                 const size_t slot = size_t(e.glossy);
-                const size_t ng = size_t(shCount(glossyOrder[slot]));
+                const size_t ng = size_t(shCount(h.glossyOrder[slot]));
                 for (int ch = 0; ch < 3; ++ch)
                     for (size_t i = 0; i < std::min(ng, n); ++i)
-                        I[size_t(ch) * n + i] += glossyOut[glossyOffset[slot] + size_t(ch) * ng + i];
-                const Rgb b = intensityBound(child);
+                        I[size_t(ch) * n + i] += h.glossyOut[h.glossyOffset[slot] + size_t(ch) * ng + i];
+                const Rgb b = h.intensityBound(child);
                 for (int ch = 0; ch < 3; ++ch) M[ch] += b[ch];
                 continue;
             }
             // A diffuse element of area A and radiosity B: I(ω) = (B A/π) T_n(ω), kept at
             // the base order (diffuse content pays nothing extra in glossy clusters).
-            shEvaluate(clusterOrder, e.normal, y);
+            shEvaluate(h.clusterOrder, e.normal, y);
             for (int ch = 0; ch < 3; ++ch) {
                 const double g = e.radiosity[ch] * e.area * kInvPi;
                 M[ch] += g;
                 if (g == 0) continue;
                 double* Ic = I + size_t(ch) * n;
-                for (int l = 0; l <= clusterOrder; ++l) {
-                    const double a = g * clusterTangent[size_t(l)];
+                for (int l = 0; l <= h.clusterOrder; ++l) {
+                    const double a = g * h.clusterTangent[size_t(l)];
                     for (int m = -l; m <= l; ++m) Ic[shIndex(l, m)] += a * y[shIndex(l, m)];
                 }
             }
@@ -564,7 +534,7 @@ void Impl::pullCluster(uint32_t ci) {
 
 void Impl::computeClosure() {
     if (!options.closureNormalisation) {
-        for (Element& e : elements) e.closure = e.closureExact = 1;
+        for (Element& e : h.elements) e.closure = e.closureExact = 1;
         return;
     }
     // Unit radiosity on every surface: the gathered irradiance of a leaf is then the sum of
@@ -575,10 +545,10 @@ void Impl::computeClosure() {
     // amplify the accurate links that carry the light.
     gather(true);
     pushPull(true);
-    for (uint32_t li : leaves) {
-        Element& e = elements[li];
+    for (uint32_t li : h.leaves) {
+        Element& e = h.elements[li];
         uint32_t root = li;
-        while (elements[root].parent != kNone) root = elements[root].parent;
+        while (h.elements[root].parent != kNone) root = h.elements[root].parent;
         const double exact = e.irradiance.r, approximate = e.irradiance.g;
         e.irradiance = Rgb();
         // Bounded to [0.1, 10] so that a receiver whose links are far from resolved cannot
@@ -588,7 +558,7 @@ void Impl::computeClosure() {
         // refined to exact links, whose jittered receiver points leave a small noise in
         // their sum — the whole sum is normalised instead.
         e.closure = e.closureExact = 1;
-        if (!elements[root].closed) continue;
+        if (!h.elements[root].closed) continue;
         const double k = approximate > 0 ? (1.0 - exact) / approximate : 0.0;
         const double total = exact + approximate;
         if (exact < 1.0 && k > 0.1 && k < 10.0) e.closure = float(k);

@@ -23,17 +23,17 @@ void Impl::initialLinks() {
     };
     if (options.clustering == Clustering::None) {
         // Hierarchical radiosity without clustering: every pair of input faces is linked.
-        links.reserve(roots.size() * (roots.size() + lights.size()));
-        for (uint32_t a : roots)
-            for (uint32_t b : roots)
+        links.reserve(h.roots.size() * (h.roots.size() + h.lights.size()));
+        for (uint32_t a : h.roots)
+            for (uint32_t b : h.roots)
                 if (a != b) add(makeRef(NodeKind::Element, a), makeRef(NodeKind::Element, b));
-        for (uint32_t li = 0; li < lights.size(); ++li)
-            for (uint32_t b : roots) add(makeRef(NodeKind::Light, li), makeRef(NodeKind::Element, b));
+        for (uint32_t li = 0; li < h.lights.size(); ++li)
+            for (uint32_t b : h.roots) add(makeRef(NodeKind::Light, li), makeRef(NodeKind::Element, b));
         return;
     }
-    if (clusters.empty()) return;
+    if (h.clusters.empty()) return;
     add(makeRef(NodeKind::Cluster, 0), makeRef(NodeKind::Cluster, 0));
-    for (uint32_t li = 0; li < lights.size(); ++li) add(makeRef(NodeKind::Light, li), makeRef(NodeKind::Cluster, 0));
+    for (uint32_t li = 0; li < h.lights.size(); ++li) add(makeRef(NodeKind::Light, li), makeRef(NodeKind::Cluster, 0));
 }
 
 /// The share of the threshold that a link's estimate times the variation of its transfer
@@ -52,26 +52,26 @@ constexpr double kSourceVariationFraction = 0.03;
 bool Impl::needsRefinement(const Link& l, double threshold) const {
     const NodeRef s = l.source, r = l.receiver;
     const Vec3 w{l.direction[0], l.direction[1], l.direction[2]};
-    const double rho = rhoMax(r);
+    const double rho = h.rhoMax(r);
     double estimate = 0;
     if (l.kind == LinkKind::Exact) {
-        const Element& es = elements[refIndex(s)];
-        const Element& er = elements[refIndex(r)];
+        const Element& es = h.elements[refIndex(s)];
+        const Element& er = h.elements[refIndex(r)];
         estimate = es.radiosity.maxComponent() * l.oracle * er.area * rho;
     } else {
-        double is = intensity(s, w, false).maxComponent();
+        double is = h.intensity(s, w, false).maxComponent();
         // A cluster's truncated I(ω) can hide its dimmer members' light under a bright
         // member's ringing (an emitter's lobe cancelling the reflectors beside it): the
         // oracle uses the bound max(0, I) + ringing · Σ BA/π, so such a link is refined
         // until the members are apart (a closed room lost 17% of its light otherwise).
-        if (refKind(s) == NodeKind::Cluster) is += clusterRinging * intensityBound(s).maxComponent();
+        if (refKind(s) == NodeKind::Cluster) is += h.clusterRinging * h.intensityBound(s).maxComponent();
         // The same for a receiving cluster's projected area (Σ A max(0, n·ω), truncated).
-        double pr = projectedArea(r, -w);
-        if (refKind(r) == NodeKind::Cluster) pr += clusterRinging * areaOf(r);
+        double pr = h.projectedArea(r, -w);
+        if (refKind(r) == NodeKind::Cluster) pr += h.clusterRinging * h.areaOf(r);
         estimate = is * l.oracle * pr * rho;
     }
     bool refine = estimate > threshold;
-    if (!refine && l.kind == LinkKind::Exact && elements[refIndex(s)].childCount > 0) {
+    if (!refine && l.kind == LinkKind::Exact && h.elements[refIndex(s)].childCount > 0) {
         // An exact link carries the source's mean radiosity, while the receiver sees the
         // source's parts unevenly: where the radiosity varies across the source, the link
         // misses the covariance of B and the kernel. It does so the same way on many
@@ -82,16 +82,16 @@ bool Impl::needsRefinement(const Link& l, double threshold) const {
         // Refined when (B_max − B_min) over the source's children (they exist once the
         // source has been split as a receiver) times the oracle's transfer exceeds
         // kSourceVariationFraction of the threshold.
-        const Element& es = elements[refIndex(s)];
+        const Element& es = h.elements[refIndex(s)];
         double lo = 1e300, hi = 0;
         for (uint32_t k = 0; k < es.childCount; ++k) {
-            const double b = elements[es.firstChild + k].radiosity.maxComponent();
+            const double b = h.elements[es.firstChild + k].radiosity.maxComponent();
             lo = std::min(lo, b);
             hi = std::max(hi, b);
         }
-        refine = (hi - lo) * l.oracle * elements[refIndex(r)].area * rho > kSourceVariationFraction * threshold;
+        refine = (hi - lo) * l.oracle * h.elements[refIndex(r)].area * rho > kSourceVariationFraction * threshold;
     }
-    if (!refine && l.kind == LinkKind::Intensity && refKind(r) == NodeKind::Cluster && canSubdivide(r)) {
+    if (!refine && l.kind == LinkKind::Intensity && refKind(r) == NodeKind::Cluster && h.canSubdivide(r)) {
         // A receiving cluster gets one E⊥ per link, pushed evenly to its members (times
         // their cosines); when the transfer varies much across it, its near members get too
         // little and the far ones too much. Refined when the estimate times the variation
@@ -106,7 +106,7 @@ bool Impl::needsRefinement(const Link& l, double threshold) const {
         const double variation = l.boosted ? 1.0 : l.oracleSpread / 255.0;
         refine = estimate * variation > kVariationFraction * threshold;
     }
-    if (!refine && l.kind == LinkKind::Intensity && refKind(s) == NodeKind::Cluster && canSubdivide(s)) {
+    if (!refine && l.kind == LinkKind::Intensity && refKind(s) == NodeKind::Cluster && h.canSubdivide(s)) {
         // A radiating cluster is one I(ω) at its centre: where the kernel varies across its
         // members (the oracle's spread over its source and receiver points, or 1 below a
         // partly visible link), the members near the receiver give too little and the far
@@ -118,13 +118,13 @@ bool Impl::needsRefinement(const Link& l, double threshold) const {
         const double variation = l.boosted ? 1.0 : l.oracleSpread / 255.0;
         refine = estimate * variation > kSourceVariationFraction * threshold;
     }
-    if (!refine && refKind(s) == NodeKind::Light && canSubdivide(r)) {
+    if (!refine && refKind(s) == NodeKind::Light && h.canSubdivide(r)) {
         // A narrow spot can miss every sample point of a large receiver that its cone
         // still crosses: bound the transfer by the peak intensity at the nearest
         // distance when the cone meets the receiver's bounding sphere.
-        const Light& light = lights[refIndex(s)];
-        const Vec3 toR = centerOf(r) - light.position;
-        const double d = length(toR), rr = radiusOf(r);
+        const Light& light = h.lights[refIndex(s)];
+        const Vec3 toR = h.centerOf(r) - light.position;
+        const double d = length(toR), rr = h.radiusOf(r);
         bool inCone = true;
         if (light.type == LightType::Spot && d > rr) {
             const double angle = std::acos(std::clamp(dot(light.direction, toR / d), -1.0, 1.0));
@@ -132,7 +132,7 @@ bool Impl::needsRefinement(const Link& l, double threshold) const {
         }
         if (inCone) {
             const double dmin = std::max(d - rr, 1e-3 * rr);
-            const double bound = intensityBound(s).maxComponent() * areaOf(r) * rho / (dmin * dmin);
+            const double bound = h.intensityBound(s).maxComponent() * h.areaOf(r) * rho / (dmin * dmin);
             refine = bound > threshold;
         }
     }
@@ -163,9 +163,9 @@ bool Impl::tooClose(const Link& l, double threshold) const {
     // finest face at a time weighted by A/a, whose tail is heavy where the receiver comes
     // close (a floor under a blob: 1 stream in 6 gave the whole floor's link 175 times its
     // oracle's transfer, and the floor 6% too much light).
-    const bool curvedSource = refKind(s) == NodeKind::Element && hasFine(refIndex(s));
+    const bool curvedSource = refKind(s) == NodeKind::Element && h.hasFine(refIndex(s));
     if (refKind(s) != NodeKind::Cluster && refKind(r) != NodeKind::Cluster && !curvedSource) return false;
-    if (!canSubdivide(s) && !canSubdivide(r)) return false;
+    if (!h.canSubdivide(s) && !h.canSubdivide(r)) return false;
     // Too close for a point-to-point estimate: refine if the bound on the transfer
     // (maximum intensity, minimum distance, whole projected area) is significant. The
     // estimate of such a link is not only noisy but biased, by up to the bound itself and
@@ -178,12 +178,12 @@ bool Impl::tooClose(const Link& l, double threshold) const {
     // hundredth 7.0%: the rest is not this. These links are refined without being
     // evaluated, since the decision needs only the bound.
     constexpr double kCloseFraction = 0.1;
-    const double d = length(centerOf(r) - centerOf(s));
-    const double rs = radiusOf(s), rr = radiusOf(r);
+    const double d = length(h.centerOf(r) - h.centerOf(s));
+    const double rs = h.radiusOf(s), rr = h.radiusOf(r);
     if (!(d < options.closeness * (rs + rr))) return false;
     const double dmin = std::max(0.0, d - rs - rr);
-    const double gmax = 1.0 / (dmin * dmin + areaOf(s) * kInvPi);
-    const double bound = intensityBound(s).maxComponent() * gmax * areaOf(r) * rhoMax(r);
+    const double gmax = 1.0 / (dmin * dmin + h.areaOf(s) * kInvPi);
+    const double bound = h.intensityBound(s).maxComponent() * gmax * h.areaOf(r) * h.rhoMax(r);
     return bound > kCloseFraction * threshold;
 }
 
@@ -198,23 +198,23 @@ size_t Impl::bytesAfterSplit(size_t linkCount) const {
         const size_t next = std::max(size + added, 2 * capacity);
         return (capacity + next) * bytes;
     };
-    const size_t glossyBytes = (glossyIncident.capacity() + glossyIncidentLight.capacity() + glossyOut.capacity()) * sizeof(double);
-    const size_t clusterBytes = clusters.capacity() * sizeof(Cluster) +
-                                (clusterProjectedArea.capacity() + clusterIntensity.capacity() + clusterStored.capacity() +
-                                 clusterStoredLight.capacity() + clusterImax.capacity() + rootAreaPrefix.capacity() +
-                                 rootPowerPrefix.capacity()) *
+    const size_t glossyBytes = (h.glossyIncident.capacity() + h.glossyIncidentLight.capacity() + h.glossyOut.capacity()) * sizeof(double);
+    const size_t clusterBytes = h.clusters.capacity() * sizeof(Cluster) +
+                                (h.clusterProjectedArea.capacity() + h.clusterIntensity.capacity() + h.clusterStored.capacity() +
+                                 h.clusterStoredLight.capacity() + h.clusterImax.capacity() + h.rootAreaPrefix.capacity() +
+                                 h.rootPowerPrefix.capacity()) *
                                     sizeof(double) +
-                                rootAxisArea.bytes() + rootAxisPower.bytes() + slotBytes();
+                                h.rootAxisArea.bytes() + h.rootAxisPower.bytes() + slotBytes();
     const size_t embreeBytes = visibility ? size_t(visibility->bytes()) : 0;
-    return clusterBytes + glossyBytes + embreeBytes + fineSurfaceBytes + grown(elements.size(), elements.capacity(), 4, sizeof(Element)) +
-           elements.size() * (sizeof(uint32_t) + options.outputBytesPerLeaf) +
+    return clusterBytes + glossyBytes + embreeBytes + h.fineSurfaceBytes + grown(h.elements.size(), h.elements.capacity(), 4, sizeof(Element)) +
+           h.elements.size() * (sizeof(uint32_t) + options.outputBytesPerLeaf) +
            (linkCount + 4) * (3 * sizeof(Link) + sizeof(std::array<double, 3>) + sizeof(std::array<float, 4>) +
                                2 * sizeof(uint32_t));
 }
 
 bool Impl::refinePass(double epsilon, double deadline) {
-    const double threshold = epsilon * std::max(emittedPower, 1e-300);
-    updateRootPower();
+    const double threshold = epsilon * std::max(h.emittedPower, 1e-300);
+    h.updateRootPower();
     // The kept links of a pass go into the buffer the previous one left (spareLinks): on
     // `cubes` growing fresh ones cost a tenth of the solve in page faults and copies. One
     // spare only, and only while it is small (sortLinks): a large one would be held through
@@ -242,10 +242,10 @@ bool Impl::refinePass(double epsilon, double deadline) {
         const NodeRef s = l.source, r = l.receiver;
         if (action[i] == SplitSelf) {
             // A cluster's self-link is always refined into links between its children.
-            const Cluster& c = clusters[refIndex(s)];
+            const Cluster& c = h.clusters[refIndex(s)];
             for (uint32_t a = 0; a < c.childCount; ++a)
                 for (uint32_t b = 0; b < c.childCount; ++b) {
-                    const NodeRef x = clusterChildren[c.firstChild + a], y = clusterChildren[c.firstChild + b];
+                    const NodeRef x = h.clusterChildren[c.firstChild + a], y = h.clusterChildren[c.firstChild + b];
                     if (x == y && refKind(x) == NodeKind::Element) continue;  // planar: no self-transfer
                     emit(x, y, false);
                 }
@@ -254,10 +254,10 @@ bool Impl::refinePass(double epsilon, double deadline) {
         const bool splitSource = action[i] == SplitSource;
         const NodeRef split = splitSource ? s : r;
         const bool isCluster = refKind(split) == NodeKind::Cluster;
-        const uint32_t first = isCluster ? clusters[refIndex(split)].firstChild : elements[refIndex(split)].firstChild;
-        const uint32_t count = isCluster ? clusters[refIndex(split)].childCount : elements[refIndex(split)].childCount;
+        const uint32_t first = isCluster ? h.clusters[refIndex(split)].firstChild : h.elements[refIndex(split)].firstChild;
+        const uint32_t count = isCluster ? h.clusters[refIndex(split)].childCount : h.elements[refIndex(split)].childCount;
         for (uint32_t k = 0; k < count; ++k) {
-            const NodeRef child = isCluster ? clusterChildren[first + k] : makeRef(NodeKind::Element, first + k);
+            const NodeRef child = isCluster ? h.clusterChildren[first + k] : makeRef(NodeKind::Element, first + k);
             const NodeRef cs = splitSource ? child : s, cr = splitSource ? r : child;
             if (cs == cr && refKind(cs) == NodeKind::Element) continue;
             emit(cs, cr, true);
@@ -279,14 +279,14 @@ bool Impl::refinePass(double epsilon, double deadline) {
                 }
                 bool refine = tooClose(l, threshold);
                 if (!refine) {
-                    if (l.evaluated == Link::Evaluated::No || (l.evaluated == Link::Evaluated::WithoutWeights && radiates(s)))
+                    if (l.evaluated == Link::Evaluated::No || (l.evaluated == Link::Evaluated::WithoutWeights && h.radiates(s)))
                         evaluateLink(l);
                     refine = needsRefinement(l, threshold);
                 }
                 if (!refine) continue;
-                const bool sOk = canSubdivide(s), rOk = canSubdivide(r);
+                const bool sOk = h.canSubdivide(s), rOk = h.canSubdivide(r);
                 if (!sOk && !rOk) continue;
-                action[i] = sOk && (!rOk || radiusOf(s) > radiusOf(r)) ? SplitSource : SplitReceiver;
+                action[i] = sOk && (!rOk || h.radiusOf(s) > h.radiusOf(r)) ? SplitSource : SplitReceiver;
             }
         });
         // In wave order, the one part that must be serial: the limits, the splits of
@@ -307,8 +307,8 @@ bool Impl::refinePass(double epsilon, double deadline) {
             if (action[i] == SplitSource || action[i] == SplitReceiver) {
                 const NodeRef split = action[i] == SplitSource ? wave[i].source : wave[i].receiver;
                 if (refKind(split) == NodeKind::Element) {
-                    subdivideElement(refIndex(split));
-                    if (elements[refIndex(split)].childCount == 0) action[i] = Keep;
+                    h.subdivideElement(refIndex(split));
+                    if (h.elements[refIndex(split)].childCount == 0) action[i] = Keep;
                 }
             }
             if (action[i] == Keep) {

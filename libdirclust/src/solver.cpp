@@ -115,7 +115,7 @@ bool seesClosedEnvironment(const Impl& impl, const Element& e, int probes, uint6
             // A coarse subdivision element lies inside its limit surface: probe from its
             // finest faces, or every probe would hit the object's own surface.
             const double v1 = uniform(), v2 = uniform(), v3 = uniform();
-            const SurfaceSample x = impl.sampleElement(uint32_t(&e - impl.elements.data()), v1, v2, v3);
+            const SurfaceSample x = impl.h.sampleElement(uint32_t(&e - impl.h.elements.data()), v1, v2, v3);
             p = x.point;
             nrm = x.normal;
             orthonormalBasis(nrm, t1, b1);
@@ -129,7 +129,7 @@ bool seesClosedEnvironment(const Impl& impl, const Element& e, int probes, uint6
         }
         const double r = std::sqrt(u1), phi = 2 * kPi * u2;
         const Vec3 d = t1 * (r * std::cos(phi)) + b1 * (r * std::sin(phi)) + nrm * std::sqrt(std::max(0.0, 1 - u1));
-        const Vec3 origin = p + nrm * (1e-6 * impl.sceneDiagonal);
+        const Vec3 origin = p + nrm * (1e-6 * impl.h.sceneDiagonal);
         Segment& seg = batch[filled++];
         seg.origin = origin;
         seg.direction = d;
@@ -143,23 +143,11 @@ bool seesClosedEnvironment(const Impl& impl, const Element& e, int probes, uint6
 }  // namespace
 
 void Impl::build() {
-    chooseFrame();
-    buildElements();
-    buildClusters();
-    lightPower.clear();
-    Rgb emitted;
-    for (uint32_t r : roots) emitted += elements[r].emitted * elements[r].area;
-    for (const Light& l : lights) {
-        const Rgb p = dirclust::lightPower(l);
-        lightPower.push_back(p.maxComponent());
-        emitted += p;
-    }
-    emittedTotal = emitted;
-    emittedPower = emitted.maxComponent();
-    visibility = std::make_unique<Visibility>(scene, worldOrigin, worldScale);
+    h.build();
+    visibility = std::make_unique<Visibility>(scene, h.worldOrigin, h.worldScale);
     if (options.closureNormalisation) {
-        tbb::parallel_for(size_t(0), roots.size(), [&](size_t i) {
-            Element& e = elements[roots[i]];
+        tbb::parallel_for(size_t(0), h.roots.size(), [&](size_t i) {
+            Element& e = h.elements[h.roots[i]];
             // A coarse subdivision root stands for its finest faces, each of which would get
             // its own probes as a flat face: it is closed only if all of them would be.
             const int probes = options.closureProbes * (e.fineBegin != kNone ? int(std::min<uint32_t>(e.fineEnd - e.fineBegin, 16)) : 1);
@@ -222,7 +210,7 @@ void Solver::solve(const ProgressCallback& progress) {
                              double(d.links.size()) < double(linksBefore) * (1 + opt.refinementSettle);
         if (d.stats.memoryLimited) d.stats.stopReason = "memory limit";
         const bool finalPass = (eps <= opt.epsilon && (!refined || settled)) || d.stats.budgetExhausted || d.stats.memoryLimited;
-        d.collectLeaves();
+        d.h.collectLeaves();
         d.sortLinks(finalPass);  // after the last pass, the refinement's buffers go before the sweeps' arrays come
         d.computeClosure();
         d.stats.refinementPasses = pass + 1;
@@ -238,15 +226,15 @@ void Solver::solve(const ProgressCallback& progress) {
         std::vector<Rgb> jacobiIterate;
         std::vector<double> previousGlossy, jacobiGlossy;
         for (int sweep = 0; sweep < sweeps; ++sweep) {
-            previous.resize(d.leaves.size());
-            for (size_t k = 0; k < d.leaves.size(); ++k) previous[k] = d.elements[d.leaves[k]].radiosity;
-            previousGlossy = d.glossyOut;
+            previous.resize(d.h.leaves.size());
+            for (size_t k = 0; k < d.h.leaves.size(); ++k) previous[k] = d.h.elements[d.h.leaves[k]].radiosity;
+            previousGlossy = d.h.glossyOut;
             d.gather(false);
             d.pushPull(false);
             ++iterations;
             std::array<double, 3> change{0, 0, 0}, total{0, 0, 0};
-            for (size_t k = 0; k < d.leaves.size(); ++k) {
-                const Element& e = d.elements[d.leaves[k]];
+            for (size_t k = 0; k < d.h.leaves.size(); ++k) {
+                const Element& e = d.h.elements[d.h.leaves[k]];
                 for (int ch = 0; ch < 3; ++ch) {
                     change[size_t(ch)] += std::abs(e.radiosity[ch] - previous[k][ch]) * e.area;
                     total[size_t(ch)] += std::abs(e.radiosity[ch]) * e.area;
@@ -261,8 +249,8 @@ void Solver::solve(const ProgressCallback& progress) {
                 // change, the dominant-mode assumption was wrong here; return to the plain
                 // iterate and leave extrapolation off for a while.
                 if (changeAll > changeBeforeExtrapolation) {
-                    for (size_t k = 0; k < d.leaves.size(); ++k) d.elements[d.leaves[k]].radiosity = jacobiIterate[k];
-                    d.glossyOut = jacobiGlossy;
+                    for (size_t k = 0; k < d.h.leaves.size(); ++k) d.h.elements[d.h.leaves[k]].radiosity = jacobiIterate[k];
+                    d.h.glossyOut = jacobiGlossy;
                     d.pullElements();
                     d.pullClusters(false);
                     cooldown = 8;
@@ -307,9 +295,9 @@ void Solver::solve(const ProgressCallback& progress) {
             if (cooldown > 0) {
                 --cooldown;
             } else if (stableCount >= 1 && lambda > 0.3) {
-                jacobiIterate.resize(d.leaves.size());
-                for (size_t k = 0; k < d.leaves.size(); ++k) {
-                    Element& e = d.elements[d.leaves[k]];
+                jacobiIterate.resize(d.h.leaves.size());
+                for (size_t k = 0; k < d.h.leaves.size(); ++k) {
+                    Element& e = d.h.elements[d.h.leaves[k]];
                     jacobiIterate[k] = e.radiosity;
                     for (int ch = 0; ch < 3; ++ch) {
                         const double l = lam[size_t(ch)];
@@ -319,17 +307,17 @@ void Solver::solve(const ProgressCallback& progress) {
                     }
                 }
                 // Glossy leaves: extrapolate their outgoing distributions the same way.
-                jacobiGlossy = d.glossyOut;
-                for (uint32_t li : d.leaves) {
-                    const Element& e = d.elements[li];
+                jacobiGlossy = d.h.glossyOut;
+                for (uint32_t li : d.h.leaves) {
+                    const Element& e = d.h.elements[li];
                     if (e.glossy < 0) continue;
-                    const size_t slot = size_t(e.glossy), n = size_t(shCount(d.glossyOrder[slot]));
+                    const size_t slot = size_t(e.glossy), n = size_t(shCount(d.h.glossyOrder[slot]));
                     for (int ch = 0; ch < 3; ++ch) {
                         const double l = lam[size_t(ch)];
                         if (!(l > 0 && l < 0.9999)) continue;
                         for (size_t i = 0; i < n; ++i) {
-                            const size_t j = d.glossyOffset[slot] + size_t(ch) * n + i;
-                            d.glossyOut[j] += l / (1 - l) * (d.glossyOut[j] - previousGlossy[j]);
+                            const size_t j = d.h.glossyOffset[slot] + size_t(ch) * n + i;
+                            d.h.glossyOut[j] += l / (1 - l) * (d.h.glossyOut[j] - previousGlossy[j]);
                         }
                     }
                 }
@@ -353,13 +341,13 @@ void Solver::solve(const ProgressCallback& progress) {
     s.residual = residual;
     s.timeRefine = refineTime;
     s.timeSolve = solveTime;
-    s.clusters = d.clusters.size();
-    s.elements = d.elements.size();
-    s.leafElements = d.leaves.size();
+    s.clusters = d.h.clusters.size();
+    s.elements = d.h.elements.size();
+    s.leafElements = d.h.leaves.size();
     s.rays = d.visibility->raysCast();
     Rgb received, absorbed, outgoing;
-    for (uint32_t li : d.leaves) {
-        const Element& e = d.elements[li];
+    for (uint32_t li : d.h.leaves) {
+        const Element& e = d.h.elements[li];
         received += e.irradiance * e.area;
         // A glossy element's albedo depends on the incidence: its absorbed power is what it
         // received minus what it reflected.
@@ -368,11 +356,11 @@ void Solver::solve(const ProgressCallback& progress) {
         outgoing += e.radiosity * e.area;
     }
     Rgb lightOut;
-    for (const Light& l : d.lights) lightOut += lightPower(l);
+    for (const Light& l : d.h.lights) lightOut += lightPower(l);
     outgoing += lightOut;
     // Powers were computed in the normalised frame: areas scale by worldScale².
-    const double powerScale = d.worldScale * d.worldScale;
-    s.emitted = d.emittedTotal.sum() * powerScale;
+    const double powerScale = d.h.worldScale * d.h.worldScale;
+    s.emitted = d.h.emittedTotal.sum() * powerScale;
     s.absorbed = absorbed.sum() * powerScale;
     s.escaped = (outgoing - received).sum() * powerScale;
     s.received = received.sum() * powerScale;
@@ -395,42 +383,42 @@ void Solver::solve(const ProgressCallback& progress) {
         const Vec3 w{l.direction[0], l.direction[1], l.direction[2]};
         double power;
         if (l.kind == LinkKind::Exact)
-            power = d.elements[refIndex(l.source)].radiosity.maxComponent() * l.transfer * d.elements[refIndex(l.receiver)].area;
+            power = d.h.elements[refIndex(l.source)].radiosity.maxComponent() * l.transfer * d.h.elements[refIndex(l.receiver)].area;
         else
-            power = d.intensity(l.source, w, false).maxComponent() * l.transfer * d.projectedArea(l.receiver, -w);
+            power = d.h.intensity(l.source, w, false).maxComponent() * l.transfer * d.h.projectedArea(l.receiver, -w);
         const double n = samples * (l.boosted ? 4 : 1);
         const double rel = l.spread * std::pow(n, -0.75) + (d.raysPartlyBlocked(l) ? 0.5 / std::sqrt(n) : 0.0);
-        const double area = d.areaOf(l.receiver);
-        if (area > 0) errorSq += std::pow(d.rhoMax(l.receiver) * rel * power, 2) / area;
+        const double area = d.h.areaOf(l.receiver);
+        if (area > 0) errorSq += std::pow(d.h.rhoMax(l.receiver) * rel * power, 2) / area;
     }
     double solutionSq = 0;
-    for (uint32_t li : d.leaves) solutionSq += d.elements[li].area * std::pow(d.elements[li].radiosity.maxComponent(), 2);
+    for (uint32_t li : d.h.leaves) solutionSq += d.h.elements[li].area * std::pow(d.h.elements[li].radiosity.maxComponent(), 2);
     s.errorEstimate = (solutionSq > 0 ? std::sqrt(errorSq / solutionSq) : 0) + iterationError;
-    const size_t n = size_t(shCount(d.clusterOrder));
-    s.bytesShClusters = (d.clusterProjectedArea.capacity() + d.clusterIntensity.capacity() + d.clusterStored.capacity() +
-                         d.clusterStoredLight.capacity()) * sizeof(double);
+    const size_t n = size_t(shCount(d.h.clusterOrder));
+    s.bytesShClusters = (d.h.clusterProjectedArea.capacity() + d.h.clusterIntensity.capacity() + d.h.clusterStored.capacity() +
+                         d.h.clusterStoredLight.capacity()) * sizeof(double);
     (void)n;
-    s.bytesShElements = (d.glossyIncident.capacity() + d.glossyIncidentLight.capacity() + d.glossyOut.capacity()) * sizeof(double);
+    s.bytesShElements = (d.h.glossyIncident.capacity() + d.h.glossyIncidentLight.capacity() + d.h.glossyOut.capacity()) * sizeof(double);
     s.bytesSh = s.bytesShClusters + s.bytesShElements;
     s.bytesTransmittance = 0;
-    s.bytesSolver = d.elements.capacity() * sizeof(Element) + d.clusters.capacity() * sizeof(Cluster) +
+    s.bytesSolver = d.h.elements.capacity() * sizeof(Element) + d.h.clusters.capacity() * sizeof(Cluster) +
                     d.links.capacity() * sizeof(Link) + d.impulse.capacity() * sizeof(std::array<double, 3>) +
                     d.pushDirection.capacity() * sizeof(std::array<float, 4>) +
                     (d.linkBegin.capacity() + d.receivers.capacity() + d.clusterLinkBegin.capacity() +
-                     d.leaves.capacity() + d.roots.capacity() + d.rootOrder.capacity()) * sizeof(uint32_t) +
-                    (d.rootAreaPrefix.capacity() + d.rootPowerPrefix.capacity() + d.clusterImax.capacity() +
+                     d.h.leaves.capacity() + d.h.roots.capacity() + d.h.rootOrder.capacity()) * sizeof(uint32_t) +
+                    (d.h.rootAreaPrefix.capacity() + d.h.rootPowerPrefix.capacity() + d.h.clusterImax.capacity() +
                      d.closureAdded.capacity()) * sizeof(double) +
-                    d.rootAxisArea.bytes() + d.rootAxisPower.bytes() + d.slotBytes() + d.fineSurfaceBytes + s.bytesSh;
+                    d.h.rootAxisArea.bytes() + d.h.rootAxisPower.bytes() + d.slotBytes() + d.h.fineSurfaceBytes + s.bytesSh;
     report("solve", 1);
 }
 
 Solution Solver::solution() const {
     const Impl& d = *m_impl;
     Solution out;
-    std::vector<uint32_t> order = d.leaves;
+    std::vector<uint32_t> order = d.h.leaves;
     std::sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) {
-        const Element& ea = d.elements[a];
-        const Element& eb = d.elements[b];
+        const Element& ea = d.h.elements[a];
+        const Element& eb = d.h.elements[b];
         if (ea.object != eb.object) return ea.object < eb.object;
         if (ea.face != eb.face) return ea.face < eb.face;
         if (ea.back != eb.back) return eb.back;
@@ -454,15 +442,15 @@ Solution Solver::solution() const {
         double y[4];
         for (size_t i = range.begin(); i != range.end(); ++i) {
             const uint32_t li = order[i];
-            const Element& e = d.elements[li];
+            const Element& e = d.h.elements[li];
             SolutionElement& se = out.elements[i];
             se.object = e.object;
             se.face = e.face;
             se.count = e.count;
-            for (int k = 0; k < 4; ++k) se.corners[size_t(k)] = d.toWorld(e.corners[size_t(k)]);
+            for (int k = 0; k < 4; ++k) se.corners[size_t(k)] = d.h.toWorld(e.corners[size_t(k)]);
             se.param = e.param;
             se.normal = e.normal;
-            se.area = e.area * d.worldScale * d.worldScale;
+            se.area = e.area * d.h.worldScale * d.h.worldScale;
             se.radiosity = e.radiosity;
             se.irradiance = e.irradiance;
             // L1 SH of the incident radiance. The solver's irradiance is known in total, not
@@ -476,7 +464,7 @@ Solution Solver::solution() const {
                 for (int j = 0; j < 4; ++j) sh[size_t(j)] += perp * y[j];
             };
             uint32_t root = li;
-            for (uint32_t a = li; a != kNone; a = d.elements[a].parent) {
+            for (uint32_t a = li; a != kNone; a = d.h.elements[a].parent) {
                 root = a;
                 const NodeRef ref = makeRef(NodeKind::Element, a);
                 auto it = std::lower_bound(d.receivers.begin(), d.receivers.end(), ref);
@@ -486,14 +474,14 @@ Solution Solver::solution() const {
                     const Link& l = d.links[k];
                     const Vec3 w{l.direction[0], l.direction[1], l.direction[2]};
                     const double c = std::max(0.05, -dot(e.normal, w));
-                    Rgb irr = l.kind == LinkKind::Exact ? d.elements[refIndex(l.source)].radiosity * double(l.transfer)
-                                                        : d.intensity(l.source, w, false) * double(l.transfer) * std::max(0.0, -dot(e.normal, w));
+                    Rgb irr = l.kind == LinkKind::Exact ? d.h.elements[refIndex(l.source)].radiosity * double(l.transfer)
+                                                        : d.h.intensity(l.source, w, false) * double(l.transfer) * std::max(0.0, -dot(e.normal, w));
                     addImpulse(irr / c, -w);
                 }
             }
-            const uint32_t lc = d.elements[root].cluster;
+            const uint32_t lc = d.h.elements[root].cluster;
             if (d.options.gather == GatherMode::ImmediatePush)
-                for (uint32_t c = lc; c != kNone; c = d.clusters[c].parent)
+                for (uint32_t c = lc; c != kNone; c = d.h.clusters[c].parent)
                     for (uint32_t k = d.clusterLinkBegin[c]; k < d.clusterLinkBegin[c + 1]; ++k) {
                         const Link& l = d.links[k];
                         const Vec3 w{l.direction[0], l.direction[1], l.direction[2]};
@@ -503,17 +491,17 @@ Solution Solver::solution() const {
         }
     });
     for (size_t i = 0; i < order.size(); ++i) {
-        const Element& e = d.elements[order[i]];
+        const Element& e = d.h.elements[order[i]];
         SolutionElement& se = out.elements[i];
         if (e.glossy >= 0) {
-            const size_t slot = size_t(e.glossy), n = size_t(shCount(d.glossyOrder[slot]));
+            const size_t slot = size_t(e.glossy), n = size_t(shCount(d.h.glossyOrder[slot]));
             GlossyIntensity g;
-            g.order = d.glossyOrder[slot];
+            g.order = d.h.glossyOrder[slot];
             g.coefficients.resize(n);
             // Intensities scale with area: back to world units.
-            const double k = d.worldScale * d.worldScale;
+            const double k = d.h.worldScale * d.h.worldScale;
             for (size_t j = 0; j < n; ++j)
-                for (int ch = 0; ch < 3; ++ch) g.coefficients[j][ch] = d.glossyOut[d.glossyOffset[slot] + size_t(ch) * n + j] * k;
+                for (int ch = 0; ch < 3; ++ch) g.coefficients[j][ch] = d.h.glossyOut[d.h.glossyOffset[slot] + size_t(ch) * n + j] * k;
             se.glossy = int32_t(out.glossy.size());
             out.glossy.push_back(std::move(g));
         }

@@ -6,7 +6,7 @@
 
 #include "dirclust/form_factor.h"
 #include "dirclust/light.h"
-#include "root_sampler.h"
+#include "hierarchy/root_sampler.h"
 #include "solver_impl.h"
 
 namespace dirclust::detail {
@@ -38,114 +38,6 @@ uint64_t hashLink(uint64_t seed, NodeRef s, NodeRef r) {
 
 }  // namespace
 
-Rgb Impl::intensity(NodeRef r, const Vec3& w, bool unit) const {
-    switch (refKind(r)) {
-        case NodeKind::Light: {
-            // Point and spot lights: the spot's angular profile is part of the link's
-            // transfer (averaged over the receiver's sample points), so only the colour
-            // intensity is returned here.
-            const Light& l = lights[refIndex(r)];
-            if (unit) return Rgb();
-            return l.type == LightType::ShDistribution ? lightIntensity(l, w) : l.intensity;
-        }
-        case NodeKind::Element: {
-            const Element& e = elements[refIndex(r)];
-            const double cosine = dot(e.normal, w);
-            if (cosine <= 0) return Rgb();
-            const double g = e.area * kInvPi * cosine;
-            if (unit) return Rgb(g);
-            if (e.glossy < 0) return e.radiosity * g;
-            const size_t slot = size_t(e.glossy);
-            const int order = glossyOrder[slot];
-            const size_t n = size_t(shCount(order));
-            Rgb out;
-            for (int ch = 0; ch < 3; ++ch)
-                out[ch] = evalClamped(order, &glossyOut[glossyOffset[slot] + size_t(ch) * n], w) * glossyClampScale[slot][size_t(ch)];
-            return out;
-        }
-        case NodeKind::Cluster: {
-            const uint32_t c = refIndex(r);
-            const int order = unit ? clusterOrder : clusterIntensityOrder[c];
-            const size_t n = size_t(shCount(order));
-            double y[shCount(kMaxShOrder)];
-            shEvaluate(order, w, y);
-            if (unit) {
-                const double* P = &clusterProjectedArea[c * n];
-                double s = 0;
-                for (size_t i = 0; i < n; ++i) s += P[i] * y[i];
-                return Rgb(std::max(0.0, s) * kInvPi);
-            }
-            Rgb out;
-            for (int ch = 0; ch < 3; ++ch) {
-                const double* I = &clusterIntensity[clusterIntensityOffset[c] + size_t(ch) * n];
-                double s = 0;
-                for (size_t i = 0; i < n; ++i) s += I[i] * y[i];
-                out[ch] = std::max(0.0, s);  // SH ringing must never send negative energy
-            }
-            return out;
-        }
-    }
-    return {};
-}
-
-double Impl::projectedArea(NodeRef r, const Vec3& w) const {
-    switch (refKind(r)) {
-        case NodeKind::Light: return 0;
-        case NodeKind::Element: {
-            const Element& e = elements[refIndex(r)];
-            return e.area * std::max(0.0, dot(e.normal, w));
-        }
-        case NodeKind::Cluster: {
-            const size_t n = size_t(shCount(clusterOrder));
-            double y[shCount(kMaxShOrder)];
-            shEvaluate(clusterOrder, w, y);
-            const double* P = &clusterProjectedArea[refIndex(r) * n];
-            double s = 0;
-            for (size_t i = 0; i < n; ++i) s += P[i] * y[i];
-            return std::max(0.0, s);
-        }
-    }
-    return 0;
-}
-
-Rgb Impl::intensityBound(NodeRef r) const {
-    switch (refKind(r)) {
-        case NodeKind::Light: {
-            const Light& l = lights[refIndex(r)];
-            return l.type == LightType::ShDistribution ? Rgb(lightPower[refIndex(r)]) : l.intensity;
-        }
-        case NodeKind::Element: {
-            const Element& e = elements[refIndex(r)];
-            if (e.glossy < 0) return e.radiosity * (e.area * kInvPi);
-            // |Y_lm| <= √((2l+1)/4π) bounds the SH sum coefficient by coefficient.
-            const size_t slot = size_t(e.glossy);
-            const int order = glossyOrder[slot];
-            const size_t n = size_t(shCount(order));
-            Rgb bound;
-            for (int ch = 0; ch < 3; ++ch)
-                for (int l = 0; l <= order; ++l)
-                    for (int m = -l; m <= l; ++m)
-                        bound[ch] += std::abs(glossyOut[glossyOffset[slot] + size_t(ch) * n + size_t(shIndex(l, m))]) *
-                                     std::sqrt((2 * l + 1) / (4 * kPi));
-            return bound;
-        }
-        case NodeKind::Cluster: {
-            const double* m = &clusterImax[size_t(refIndex(r)) * 3];
-            return {m[0], m[1], m[2]};
-        }
-    }
-    return {};
-}
-
-double Impl::rhoMax(NodeRef r) const {
-    switch (refKind(r)) {
-        case NodeKind::Element: return elements[refIndex(r)].rho.maxComponent();
-        case NodeKind::Cluster: return clusters[refIndex(r)].rhoMax;
-        case NodeKind::Light: return 0;
-    }
-    return 0;
-}
-
 double Impl::transmittance(const Vec3& a, const Vec3& b, NodeRef s, NodeRef r) const {
     // Volume analogy (paper 2.4): the segment crosses clusters that act as absorbing media
     // with extinction κ(ω) = (P(ω)+P(−ω))/V (directional) or its spherical mean. Clusters
@@ -153,35 +45,35 @@ double Impl::transmittance(const Vec3& a, const Vec3& b, NodeRef s, NodeRef r) c
     // they are small against the segment (or are leaves).
     const Vec3 d = b - a;
     const double len = length(d);
-    if (!(len > 0) || clusters.empty()) return 1;
+    if (!(len > 0) || h.clusters.empty()) return 1;
     const Vec3 w = d / len;
     auto ancestorOf = [&](uint32_t c, NodeRef x) {
         uint32_t k = kNone;
         if (refKind(x) == NodeKind::Cluster) k = refIndex(x);
         else if (refKind(x) == NodeKind::Element) {
             uint32_t e = refIndex(x);
-            while (elements[e].parent != kNone) e = elements[e].parent;
-            k = elements[e].cluster;
+            while (h.elements[e].parent != kNone) e = h.elements[e].parent;
+            k = h.elements[e].cluster;
         } else return false;
-        for (; k != kNone; k = clusters[k].parent)
+        for (; k != kNone; k = h.clusters[k].parent)
             if (k == c) return true;
         return false;
     };
     auto isOrInside = [&](uint32_t c, NodeRef x) {
         if (refKind(x) != NodeKind::Cluster) return false;
-        for (uint32_t k = c; k != kNone; k = clusters[k].parent)
+        for (uint32_t k = c; k != kNone; k = h.clusters[k].parent)
             if (k == refIndex(x)) return true;
         return false;
     };
-    const size_t n = size_t(shCount(clusterOrder));
+    const size_t n = size_t(shCount(h.clusterOrder));
     double y[shCount(kMaxShOrder)];
-    shEvaluate(clusterOrder, w, y);
+    shEvaluate(h.clusterOrder, w, y);
     double opticalDepth = 0;
     std::vector<uint32_t> stack{0};
     while (!stack.empty()) {
         const uint32_t ci = stack.back();
         stack.pop_back();
-        const Cluster& c = clusters[ci];
+        const Cluster& c = h.clusters[ci];
         if (isOrInside(ci, s) || isOrInside(ci, r)) continue;
         // Slab test of the segment against the box.
         double t0 = 0, t1 = len;
@@ -201,24 +93,24 @@ double Impl::transmittance(const Vec3& a, const Vec3& b, NodeRef s, NodeRef r) c
         const bool small = c.radius < 0.25 * len;
         bool hasClusterChildren = false;
         for (uint32_t k = 0; k < c.childCount; ++k)
-            hasClusterChildren |= refKind(clusterChildren[c.firstChild + k]) == NodeKind::Cluster;
+            hasClusterChildren |= refKind(h.clusterChildren[c.firstChild + k]) == NodeKind::Cluster;
         if ((holdsEnd || !small) && hasClusterChildren) {
             for (uint32_t k = 0; k < c.childCount; ++k) {
-                const NodeRef child = clusterChildren[c.firstChild + k];
+                const NodeRef child = h.clusterChildren[c.firstChild + k];
                 if (refKind(child) == NodeKind::Cluster) stack.push_back(refIndex(child));
             }
             continue;
         }
         if (holdsEnd) continue;  // a leaf cluster holding an end: its own surfaces are not in the way
-        const double* P = &clusterProjectedArea[size_t(ci) * n];
+        const double* P = &h.clusterProjectedArea[size_t(ci) * n];
         double blocking;
-        if (options.visibility == VisibilityMode::IsotropicExtinction || clusterOrder == 0) {
+        if (options.visibility == VisibilityMode::IsotropicExtinction || h.clusterOrder == 0) {
             // mean over directions of P(ω)+P(−ω) is 2·(mean of P) = 2·P_00·Y_00
             blocking = 2 * P[0] / std::sqrt(4 * kPi);
         } else {
             // P(ω)+P(−ω) keeps the even bands, doubled.
             blocking = 0;
-            for (int l = 0; l <= clusterOrder; l += 2)
+            for (int l = 0; l <= h.clusterOrder; l += 2)
                 for (int m = -l; m <= l; ++m) blocking += 2 * P[shIndex(l, m)] * y[shIndex(l, m)];
             blocking = std::max(0.0, blocking);
         }
@@ -244,13 +136,13 @@ int Impl::samplesOf(const Link& link) const {
 
 void Impl::evaluateLink(Link& link) const {
     const NodeRef s = link.source, r = link.receiver;
-    const Vec3 cs = centerOf(s), cr = centerOf(r);
+    const Vec3 cs = h.centerOf(s), cr = h.centerOf(r);
     const Vec3 dir = normalize(cr - cs);
     link.direction = {float(dir.x), float(dir.y), float(dir.z)};
     // Exact (point-to-polygon) transfer needs a uniform diffuse source, and a glossy
     // receiver needs the incoming direction: both use the intensity form.
     const bool exact = refKind(s) == NodeKind::Element && refKind(r) == NodeKind::Element &&
-                       elements[refIndex(s)].glossy < 0 && elements[refIndex(r)].glossy < 0;
+                       h.elements[refIndex(s)].glossy < 0 && h.elements[refIndex(r)].glossy < 0;
     link.kind = exact ? LinkKind::Exact : LinkKind::Intensity;
     const int n = options.rays;
     Rng rng(hashLink(options.seed, s, r));
@@ -258,8 +150,8 @@ void Impl::evaluateLink(Link& link) const {
     // The disk-form bound uses the source's projected area toward the receiver: a disk of
     // that area seen face-on gives E⊥ = I/(r² + P/π), which never exceeds the source's
     // radiosity however close the receiver is.
-    const double sourceArea = projectedArea(s, dir);
-    const double scale = sceneDiagonal;
+    const double sourceArea = h.projectedArea(s, dir);
+    const double scale = h.sceneDiagonal;
     // Points in a cluster are drawn in proportion to each surface's projected area toward
     // the other end, on both sides of the link (area sampling accepted with probability
     // T_n(±ω)). On the receiver side the visible fraction then weighs surfaces as P_r(−ω)
@@ -273,16 +165,16 @@ void Impl::evaluateLink(Link& link) const {
     // and its visibility tested in full (see the segments below). Before it has any
     // radiosity (first pass, no emitter inside), by projected area, with the source part of
     // the segments untested; the link is then evaluated again once it has.
-    const bool weighted = refKind(s) == NodeKind::Cluster && options.visibility == VisibilityMode::Rays && radiates(s);
-    RootSampler receiverRoots(*this, r, -dir, false), sourceRoots(*this, s, dir, weighted);
+    const bool weighted = refKind(s) == NodeKind::Cluster && options.visibility == VisibilityMode::Rays && h.radiates(s);
+    RootSampler receiverRoots(h, r, -dir, false), sourceRoots(h, s, dir, weighted);
     // The object a receiver sample lies on, for the ray mask (a subdivision object's coarse
     // elements lie inside its limit surface and must not be shadowed by it).
     uint32_t sampleObject = kNone;
     auto sampleReceiver = [&](double u1, double u2, double u3, Rng& g) -> SurfaceSample {
         sampleObject = kNone;
-        if (refKind(r) != NodeKind::Cluster) return sampleElement(refIndex(r), u1, u2, u3);
+        if (refKind(r) != NodeKind::Cluster) return h.sampleElement(refIndex(r), u1, u2, u3);
         const uint32_t root = receiverRoots.root(u3, g);
-        sampleObject = elements[root].object;
+        sampleObject = h.elements[root].object;
         return receiverRoots.point(root, u1, u2, g);
     };
     // A point on the source, its surface (none for a light) and the object it lies on.
@@ -291,15 +183,15 @@ void Impl::evaluateLink(Link& link) const {
         sourceObject = kNone;
         if (refKind(s) == NodeKind::Cluster) {
             const uint32_t root = sourceRoots.root(g.uniform(), g);
-            sourceObject = elements[root].object;
+            sourceObject = h.elements[root].object;
             return sourceRoots.point(root, u1, u2, g);
         }
-        if (refKind(s) == NodeKind::Element) return sampleElement(refIndex(s), u1, u2, g.uniform());
-        return {samplePoint(s, u1, u2, g.uniform()), Vec3(), kNone};
+        if (refKind(s) == NodeKind::Element) return h.sampleElement(refIndex(s), u1, u2, g.uniform());
+        return {h.samplePoint(s, u1, u2, g.uniform()), Vec3(), kNone};
     };
     uint32_t mask = 0xFFFFFFFFu;
-    if (refKind(s) == NodeKind::Element) mask &= Visibility::maskExcluding(scene, elements[refIndex(s)].object);
-    if (refKind(r) == NodeKind::Element) mask &= Visibility::maskExcluding(scene, elements[refIndex(r)].object);
+    if (refKind(s) == NodeKind::Element) mask &= Visibility::maskExcluding(scene, h.elements[refIndex(s)].object);
+    if (refKind(r) == NodeKind::Element) mask &= Visibility::maskExcluding(scene, h.elements[refIndex(r)].object);
     Segment segments[64];
     double kernel[64], pairWeight[64];
     // Exact links: the mean unoccluded form factor and the kernel-weighted visible fraction.
@@ -310,11 +202,11 @@ void Impl::evaluateLink(Link& link) const {
     // link. Control variate: the unoccluded form factor to the source's polygon, G(x),
     // whose mean over the receiver is integrated separately with more points (no rays);
     // transfer = mean(K·V − G) + mean G, unbiased, and exact when nothing is in the way.
-    const bool controlled = exact && hasFine(refIndex(r));
+    const bool controlled = exact && h.hasFine(refIndex(r));
     double control[64];
     double controlSum = 0;
     auto unoccluded = [&](const SurfaceSample& at) {
-        const Element& es = elements[refIndex(s)];
+        const Element& es = h.elements[refIndex(s)];
         return dot(at.point - es.center, es.normal) > 0 ? pointToPolygonFormFactor(at.point, at.normal, es.corners.data(), es.count) : 0.0;
     };
     // The kernel of one sample pair (x on the receiver, y on the source), unoccluded;
@@ -322,7 +214,7 @@ void Impl::evaluateLink(Link& link) const {
     auto kernelOf = [&](const SurfaceSample& xs, const SurfaceSample& ys, double* control) -> double {
         const Vec3 x = xs.point;
         if (exact) {
-            const Element& es = elements[refIndex(s)];
+            const Element& es = h.elements[refIndex(s)];
             // The receiving point's own normal (a coarse subdivision element's points
             // lie on its finest faces). A coarse subdivision source: the form factor of
             // the finest face its sample point lies on, over the probability of drawing
@@ -333,8 +225,8 @@ void Impl::evaluateLink(Link& link) const {
             double weight = 1;
             std::array<Vec3, 4> fineCorners;
             if (ys.fine != kNone) {
-                const FineSurface& fs = fineSurfaces[es.object];
-                const FineFace f = fineFace(es.object, ys.fine, es.back);
+                const FineSurface& fs = h.fineSurfaces[es.object];
+                const FineFace f = h.fineFace(es.object, ys.fine, es.back);
                 fineCorners = f.corners;
                 poly = fineCorners.data();
                 polyCount = f.count;
@@ -366,8 +258,8 @@ void Impl::evaluateLink(Link& link) const {
         // and left the 4×4×4 block 5% and `cubes` 9% short of light; with the source's
         // ratio only, the facing squares got 30% too much.)
         double k = 1.0 / (lengthSquared(yx) + sourceArea * kInvPi);
-        if (refKind(s) == NodeKind::Light && lights[refIndex(s)].type == LightType::Spot)
-            k *= spotProfile(lights[refIndex(s)], dot(lights[refIndex(s)].direction, normalize(x - ys.point)));
+        if (refKind(s) == NodeKind::Light && h.lights[refIndex(s)].type == LightType::Spot)
+            k *= spotProfile(h.lights[refIndex(s)], dot(h.lights[refIndex(s)].direction, normalize(x - ys.point)));
         return k;
     };
     int blockedCount = 0;
@@ -383,7 +275,7 @@ void Impl::evaluateLink(Link& link) const {
     // same part of the source and each root stratum with the same part of its root; and a
     // ray count that is not a square, such as 8, never sampled the last cells.)
     const int cells = strata * strata;
-    const double cellArea = exact ? elements[refIndex(s)].area / cells : 0.0;
+    const double cellArea = exact ? h.elements[refIndex(s)].area / cells : 0.0;
     const int receiverOffset = int(rng.below(uint32_t(cells))), sourceOffset = int(rng.below(uint32_t(cells)));
     std::array<uint16_t, 4 * 1024> sourcePerm, rootPerm;
     for (int k = 0; k < total; ++k) sourcePerm[size_t(k)] = rootPerm[size_t(k)] = uint16_t(k);
@@ -448,7 +340,7 @@ void Impl::evaluateLink(Link& link) const {
             // most links): the ceiling 12% dark. Until the source has radiosity, the segment
             // outside the source's bounds is tested, and the link evaluated again later.
             if (refKind(s) == NodeKind::Cluster && !weighted) {
-                const Cluster& c = clusters[refIndex(s)];
+                const Cluster& c = h.clusters[refIndex(s)];
                 t0 = std::max(t0, segmentExit(y, x - y, c.lo, c.hi));
             }
             seg.tNear = float(t0);
@@ -499,7 +391,7 @@ void Impl::evaluateLink(Link& link) const {
         double g = 0;
         for (int m = 0; m < kControlPoints; ++m) {
             const double u1 = rng.uniform(), u2 = rng.uniform();
-            g += unoccluded(sampleElement(refIndex(r), u1, u2, (m + rng.uniform()) / kControlPoints));
+            g += unoccluded(h.sampleElement(refIndex(r), u1, u2, (m + rng.uniform()) / kControlPoints));
         }
         mean = std::max(0.0, mean - controlSum / total + g / kControlPoints);
     }

@@ -57,12 +57,12 @@ PushCounts comparePushes(const Scene& scene) {
     auto linksOf = [&](uint32_t c) { return size_t(d.clusterLinkBegin[c + 1] - d.clusterLinkBegin[c]); };
     for (uint32_t c : d.slotCluster) counts.pushWork += linksOf(c);
     double y[shCount(kMaxShOrder)];
-    for (uint32_t r = 0; r < d.roots.size(); ++r) {
-        EXPECT_EQ(d.roots[r], r);  // the push shares by root only when root i is element i
-        const detail::Element& e = d.elements[r];
+    for (uint32_t r = 0; r < d.h.roots.size(); ++r) {
+        EXPECT_EQ(d.h.roots[r], r);  // the push shares by root only when root i is element i
+        const detail::Element& e = d.h.elements[r];
         if (e.cluster == detail::kNone) continue;
         size_t walk = 0;
-        for (uint32_t c = e.cluster; c != detail::kNone; c = d.clusters[c].parent) walk += linksOf(c);
+        for (uint32_t c = e.cluster; c != detail::kNone; c = d.h.clusters[c].parent) walk += linksOf(c);
         counts.walkWork += walk;
         const uint32_t slot = d.rootSlot[r];
         if (slot == detail::kNone) {
@@ -71,10 +71,10 @@ PushCounts comparePushes(const Scene& scene) {
         }
         ++counts.roots;
         const uint32_t first = d.slotCluster[slot];
-        for (uint32_t c = e.cluster; c != first; c = d.clusters[c].parent) counts.pushWork += linksOf(c);
+        for (uint32_t c = e.cluster; c != first; c = d.h.clusters[c].parent) counts.pushWork += linksOf(c);
         uint32_t top = slot;
         while (d.slotParent[top] != detail::kNone) top = d.slotParent[top];
-        ++(d.clusters[d.slotCluster[top]].parent == detail::kNone ? counts.reachTop : counts.walkAbove);
+        ++(d.h.clusters[d.slotCluster[top]].parent == detail::kNone ? counts.reachTop : counts.walkAbove);
         // What the push gives: the clusters below the first with slots, then the slot.
         Rgb surface, light, below, belowLight;
         d.pushFromClusters(e.cluster, e.normal, surface, light, -1, nullptr, nullptr, y);

@@ -61,8 +61,8 @@ TEST_P(Refinement, NoLinkThatCarriesLightHasAZeroOracle) {
         if (l.source == l.receiver) continue;
         const Vec3 w{l.direction[0], l.direction[1], l.direction[2]};
         const double p = l.kind == LinkKind::Exact
-                             ? d.elements[detail::refIndex(l.source)].radiosity.maxComponent() * l.transfer * d.areaOf(l.receiver)
-                             : d.intensity(l.source, w, false).maxComponent() * l.transfer * d.projectedArea(l.receiver, -w);
+                             ? d.h.elements[detail::refIndex(l.source)].radiosity.maxComponent() * l.transfer * d.h.areaOf(l.receiver)
+                             : d.h.intensity(l.source, w, false).maxComponent() * l.transfer * d.h.projectedArea(l.receiver, -w);
         total += p;
         if (l.oracle == 0 && p > 0) {
             zeroOracle += p;
@@ -105,19 +105,19 @@ TEST_P(SourceVariation, ExactLinksCarryTheTransferOfTheirSourcesUnevenRadiosity)
     options.validate();
     Impl d(scene, options);
     test::refineAndSweep(d, options, 4);
-    ASSERT_GT(d.elements[d.roots[0]].normal.x, 0.99);
-    ASSERT_LT(d.elements[d.roots[1]].normal.y, -0.99);
+    ASSERT_GT(d.h.elements[d.h.roots[0]].normal.x, 0.99);
+    ASSERT_LT(d.h.elements[d.h.roots[1]].normal.y, -0.99);
     // Through the links: Σ B_s F A_r over the wall → ceiling links, per unit ceiling area.
     double delivered = 0;
     size_t links = 0;
     for (const Link& l : d.links) {
-        if (l.kind != LinkKind::Exact || d.elements[detail::refIndex(l.source)].object != 0) continue;
-        const detail::Element& er = d.elements[detail::refIndex(l.receiver)];
+        if (l.kind != LinkKind::Exact || d.h.elements[detail::refIndex(l.source)].object != 0) continue;
+        const detail::Element& er = d.h.elements[detail::refIndex(l.receiver)];
         if (er.object != 1) continue;
-        delivered += d.elements[detail::refIndex(l.source)].radiosity.r * double(l.transfer) * er.area;
+        delivered += d.h.elements[detail::refIndex(l.source)].radiosity.r * double(l.transfer) * er.area;
         ++links;
     }
-    delivered /= d.elements[d.roots[1]].area;
+    delivered /= d.h.elements[d.h.roots[1]].area;
     // Exactly: the wall's leaves' radiosities times their point-to-polygon form factors,
     // at the midpoints of a 64 × 64 grid over the ceiling (nothing is in the way; the
     // midpoint rule's error on these smooth, bounded factors is far below 0.1%).
@@ -125,9 +125,9 @@ TEST_P(SourceVariation, ExactLinksCarryTheTransferOfTheirSourcesUnevenRadiosity)
     double exact = 0;
     for (int i = 0; i < kGrid; ++i)
         for (int j = 0; j < kGrid; ++j) {
-            const detail::SurfaceSample x = d.sampleElement(d.roots[1], (i + 0.5) / kGrid, (j + 0.5) / kGrid, 0.5);
-            for (uint32_t leaf : d.leaves) {
-                const detail::Element& e = d.elements[leaf];
+            const detail::SurfaceSample x = d.h.sampleElement(d.h.roots[1], (i + 0.5) / kGrid, (j + 0.5) / kGrid, 0.5);
+            for (uint32_t leaf : d.h.leaves) {
+                const detail::Element& e = d.h.elements[leaf];
                 if (e.object == 0) exact += e.radiosity.r * pointToPolygonFormFactor(x.point, x.normal, e.corners.data(), e.count);
             }
         }

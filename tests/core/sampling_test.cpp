@@ -1,4 +1,4 @@
-// White-box tests of how a link draws the roots of a cluster end (root_sampler.h): in
+// White-box tests of how a link draws the roots of a cluster end (hierarchy/root_sampler.h): in
 // proportion to area × max(0, n·f) (a receiver), or to power × max(0, n·f) (a source),
 // from a table in a small cluster and by rejection from the signed-axis tables in a large
 // one. Checked against the target distribution by a chi-square statistic.
@@ -8,7 +8,7 @@
 #include <map>
 #include <vector>
 
-#include "root_sampler.h"
+#include "hierarchy/root_sampler.h"
 #include "solver_impl.h"
 #include "test_scenes.h"
 
@@ -36,14 +36,14 @@ struct Draws {
 
 /// `count` roots of `cluster` drawn toward `facing`, against p ∝ w·max(0, n·facing).
 Draws drawAndCompare(const Impl& d, uint32_t cluster, const Vec3& facing, bool byPower, int count) {
-    const detail::RootSampler sampler(d, detail::makeRef(detail::NodeKind::Cluster, cluster), facing, byPower);
-    const detail::Cluster& c = d.clusters[cluster];
+    const detail::RootSampler sampler(d.h, detail::makeRef(detail::NodeKind::Cluster, cluster), facing, byPower);
+    const detail::Cluster& c = d.h.clusters[cluster];
     std::map<uint32_t, double> target;
     double total = 0;
     for (uint32_t k = c.rootBegin; k < c.rootEnd; ++k) {
-        const detail::Element& e = d.elements[d.rootOrder[k]];
+        const detail::Element& e = d.h.elements[d.h.rootOrder[k]];
         const double w = e.area * (byPower ? e.radiosity.sum() : 1.0) * std::max(0.0, dot(e.normal, facing));
-        target[d.rootOrder[k]] = w;
+        target[d.h.rootOrder[k]] = w;
         total += w;
     }
     std::map<uint32_t, int> seen;
@@ -75,17 +75,17 @@ TEST(RootSampling, DrawsRootsByProjectedAreaAndPowerTowardADirection) {
     d.start = 0;
     d.build();
     // Radiosities that differ from root to root (the power tables weigh by them).
-    for (uint32_t r = 0; r < d.roots.size(); ++r) d.elements[d.roots[r]].radiosity = Rgb(0.1 + 0.9 * ((r * 37) % 17) / 16.0);
-    d.updateRootPower();
+    for (uint32_t r = 0; r < d.h.roots.size(); ++r) d.h.elements[d.h.roots[r]].radiosity = Rgb(0.1 + 0.9 * ((r * 37) % 17) / 16.0);
+    d.h.updateRootPower();
     // The root cluster (all 120 roots: rejection from the axis tables) and a small one
     // (a table over its roots).
     uint32_t small = detail::kNone;
-    for (uint32_t ci = 0; ci < d.clusters.size() && small == detail::kNone; ++ci) {
-        const uint32_t n = d.clusters[ci].rootEnd - d.clusters[ci].rootBegin;
+    for (uint32_t ci = 0; ci < d.h.clusters.size() && small == detail::kNone; ++ci) {
+        const uint32_t n = d.h.clusters[ci].rootEnd - d.h.clusters[ci].rootBegin;
         if (n >= 8 && n <= 32) small = ci;
     }
     ASSERT_NE(small, detail::kNone);
-    ASSERT_GT(d.clusters[0].rootEnd - d.clusters[0].rootBegin, 32u);
+    ASSERT_GT(d.h.clusters[0].rootEnd - d.h.clusters[0].rootBegin, 32u);
     const Vec3 facings[] = {normalize(Vec3{0.3, 0.8, -0.5}), {0, 0, 1}, normalize(Vec3{-1, -1, 1})};
     for (const uint32_t cluster : {0u, small})
         for (const Vec3& f : facings)

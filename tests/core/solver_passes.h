@@ -17,7 +17,7 @@ inline void refineAndSweep(detail::Impl& d, const SolverOptions& options, int sw
     d.initialLinks();
     for (double eps = options.epsilon * 8;; eps = std::max(options.epsilon, eps / 2)) {
         const bool refined = d.refinePass(eps, 0);
-        d.collectLeaves();
+        d.h.collectLeaves();
         d.sortLinks();
         d.computeClosure();
         for (int sweep = 0; sweep < sweeps; ++sweep) {
