@@ -210,7 +210,7 @@ bool inClass(const Link& l, int k) {
     return false;
 }
 
-/// Impl::evaluateLink (form factor or kernel at jittered sample pairs, and their visibility
+/// LinkEvaluator::evaluate (form factor or kernel at jittered sample pairs, and their visibility
 /// rays) on links of the refined scene, one link per iteration; items = links. At most 20000
 /// links per class, spread evenly over the class.
 void BM_EvaluateLink(benchmark::State& state) {
@@ -231,7 +231,7 @@ void BM_EvaluateLink(benchmark::State& state) {
     for (auto _ : state) {
         Link link = pool[i];
         link.evaluated = Link::Evaluated::No;
-        d.evaluateLink(link);
+        d.evaluator().evaluate(link);
         benchmark::DoNotOptimize(link.transfer);
         if (++i == pool.size()) i = 0;
     }
@@ -328,7 +328,7 @@ const RayFixture& rayFixture() {
             Segment s;
             s.origin = a;
             s.direction = b - a;
-            // The solver's offsets (transfer.cpp): relative to the segment and the scene.
+            // The solver's offsets (links/evaluate.cpp): relative to the segment and the scene.
             const double len = length(s.direction);
             const double eps = std::min(1e-4, 1e-6 / std::max(len, 1e-300));
             s.tNear = float(eps);
@@ -471,7 +471,7 @@ BENCHMARK_TEMPLATE(BM_EmbreeOccluded, 8)->ArgNames({"robust", "high"})->ArgsProd
 BENCHMARK_TEMPLATE(BM_EmbreeOccluded, 16)->ArgNames({"robust", "high"})->ArgsProduct({{0, 1}, {0, 1}})->Unit(benchmark::kMillisecond);
 
 /// The solver's Visibility::occluded on the same segments, in calls of `batch` segments:
-/// evaluateLink passes rays × (1 or 4) segments per call (4 or 16 by default), and
+/// LinkEvaluator::evaluate passes rays × (1 or 4) segments per call (4 or 16 by default), and
 /// Visibility sends full groups of 16 through rtcOccluded16, the rest one by one.
 void BM_VisibilityOccluded(benchmark::State& state) {
     const RayFixture& f = rayFixture();

@@ -151,7 +151,7 @@ uint8_t Impl::childVisible(const Link& l) const {
     // update, as a posterior mean, the fraction it inherited (a prior worth one ray):
     // (k + v0)/(n + 1). It is 1 where both are, never 0 below a link that was visible, and
     // still independent of the children's own rays.
-    const double n = samplesOf(l);
+    const double n = samplesOf(options, l);
     const double v = (n * l.visible + double(l.inheritedVisible)) / (n + 1);
     return uint8_t(std::clamp(std::lround(v), l.inheritedVisible > 0 ? 1L : 0L, 255L));
 }
@@ -214,6 +214,7 @@ size_t Impl::bytesAfterSplit(size_t linkCount) const {
 
 bool Impl::refinePass(double epsilon, double deadline) {
     const double threshold = epsilon * std::max(h.emittedPower, 1e-300);
+    const LinkEvaluator eval = evaluator();
     h.updateRootPower();
     // The kept links of a pass go into the buffer the previous one left (spareLinks): on
     // `cubes` growing fresh ones cost a tenth of the solve in page faults and copies. One
@@ -280,7 +281,7 @@ bool Impl::refinePass(double epsilon, double deadline) {
                 bool refine = tooClose(l, threshold);
                 if (!refine) {
                     if (l.evaluated == Link::Evaluated::No || (l.evaluated == Link::Evaluated::WithoutWeights && h.radiates(s)))
-                        evaluateLink(l);
+                        eval.evaluate(l);
                     refine = needsRefinement(l, threshold);
                 }
                 if (!refine) continue;
@@ -330,7 +331,7 @@ bool Impl::refinePass(double epsilon, double deadline) {
                     continue;
                 }
                 size_t out = slot[i];
-                const bool boosted = raysPartlyBlocked(l) || l.boosted;
+                const bool boosted = raysPartlyBlocked(options, l) || l.boosted;
                 forEachChild(i, [&](NodeRef cs, NodeRef cr, bool inherits) {
                     Link& c = next[out++];  // default-constructed by the resize
                     c.source = cs;
@@ -352,7 +353,7 @@ bool Impl::refinePass(double epsilon, double deadline) {
     // the memory or time limit.
     tbb::parallel_for(tbb::blocked_range<size_t>(0, kept.size(), 64), [&](const tbb::blocked_range<size_t>& range) {
         for (size_t i = range.begin(); i != range.end(); ++i)
-            if (kept[i].evaluated == Link::Evaluated::No && kept[i].source != kept[i].receiver) evaluateLink(kept[i]);
+            if (kept[i].evaluated == Link::Evaluated::No && kept[i].source != kept[i].receiver) eval.evaluate(kept[i]);
     });
     links.swap(kept);
     // The larger of the two buffers left is the next sort's and pass's spare.

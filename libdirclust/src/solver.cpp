@@ -387,7 +387,7 @@ void Solver::solve(const ProgressCallback& progress) {
         else
             power = d.h.intensity(l.source, w, false).maxComponent() * l.transfer * d.h.projectedArea(l.receiver, -w);
         const double n = samples * (l.boosted ? 4 : 1);
-        const double rel = l.spread * std::pow(n, -0.75) + (d.raysPartlyBlocked(l) ? 0.5 / std::sqrt(n) : 0.0);
+        const double rel = l.spread * std::pow(n, -0.75) + (raysPartlyBlocked(d.options, l) ? 0.5 / std::sqrt(n) : 0.0);
         const double area = d.h.areaOf(l.receiver);
         if (area > 0) errorSq += std::pow(d.h.rhoMax(l.receiver) * rel * power, 2) / area;
     }

@@ -11,40 +11,11 @@
 #include "dirclust/solver.h"
 #include "dirclust/visibility.h"
 #include "hierarchy/hierarchy.h"
+#include "links/evaluate.h"
+#include "links/link.h"
 #include "rng.h"
 
 namespace dirclust::detail {
-
-enum class LinkKind : uint8_t { Exact, Intensity };
-
-struct Link {
-    NodeRef source = 0, receiver = 0;
-    float transfer = 0;          ///< Exact: form factor F (E = F·B); Intensity: G (E⊥ = I·G)
-    std::array<float, 3> direction{};  ///< unit, source → receiver
-    float spread = 0;            ///< relative spread of the kernel over sample pairs
-    /// What the refinement oracle uses in place of `transfer`, independent of the samples
-    /// that estimated it (deciding on a link's own noisy estimate keeps the links that
-    /// drew low and replaces the ones that drew high, a bias towards dark): the unoccluded
-    /// kernel over other sample points, times the visible fraction of the parent link.
-    float oracle = 0;
-    LinkKind kind = LinkKind::Intensity;
-    /// Not yet, or with the source's radiosity still zero (a cluster source's visible
-    /// fraction is weighted by its members' radiosity: evaluated again once there is some),
-    /// or for good.
-    enum class Evaluated : uint8_t { No, WithoutWeights, Yes };
-    Evaluated evaluated = Evaluated::No;
-    bool boosted = false;  ///< refined from a partially visible link: more rays
-    /// Relative spread (max − min)/(max + min) of the oracle's kernel samples, in 1/255:
-    /// how much the transfer varies across the link's ends.
-    uint8_t oracleSpread = 0;
-    /// Visible fraction in 1/255: before evaluation what the parent passed down
-    /// (Impl::childVisible; 255 for the first links), after it the link's own.
-    uint8_t visible = 255;
-    /// The visible fraction the link was created with (its `visible` before evaluation), in
-    /// 1/255: the prior its own rays update for its children (Impl::childVisible).
-    uint8_t inheritedVisible = 255;
-    bool partial() const { return visible > 0 && visible < 255; }  ///< neither fully visible nor blocked
-};
 
 struct Impl {
     const Scene& scene;
@@ -60,10 +31,8 @@ struct Impl {
 
     Impl(const Scene& s, const SolverOptions& o) : scene(s), options(o), h(scene, options) {}
 
-    // transfer.cpp
-    void evaluateLink(Link& link) const;
-    int samplesOf(const Link& link) const;  ///< sample pairs (rays) of a link
-    double transmittance(const Vec3& a, const Vec3& b, NodeRef s, NodeRef r) const;
+    /// Link evaluation against the hierarchy and the visibility scene (links/evaluate.h).
+    LinkEvaluator evaluator() const { return {h, *visibility, options}; }
 
     LargeVector<Link> links;
     /// A link buffer the refinement passes and the sort reuse, released after the last pass.
@@ -90,9 +59,6 @@ struct Impl {
     size_t bytesAfterSplit(size_t linkCount) const;
     /// The visible fraction a refined link passes to its children, for their oracle.
     uint8_t childVisible(const Link& l) const;
-    /// Some but not all of a link's visibility rays were blocked (never with extinction
-    /// visibility, whose transmittance carries no sampling noise).
-    bool raysPartlyBlocked(const Link& l) const { return options.visibility == VisibilityMode::Rays && l.partial(); }
 
     // gather.cpp
     /// Links by receiver, the CSR rows and the per-link arrays; with `releaseBuffers` the

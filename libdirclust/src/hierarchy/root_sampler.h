@@ -1,5 +1,5 @@
 // Drawing the roots (input faces) of a cluster in proportion to their projected area, or
-// power, toward a direction: the sample points of a link's cluster ends (transfer.cpp).
+// power, toward a direction: the sample points of a link's cluster ends (links/evaluate.cpp).
 #pragma once
 
 #include <algorithm>
