@@ -7,9 +7,8 @@
 // Fixtures are built once, on first use, from examples/cubes/scene.json (5884 polygons);
 // DIRCLUST_BENCH_SCENE=path overrides the scene.
 //
-// The solver's internals are driven through detail::Impl (solver_impl.h). The set-up that
-// Solver::solve performs before its sweeps is replicated in one function, buildImpl(), the
-// one place to adapt when that sequence changes.
+// The solver's internals are driven through detail::Impl (solver_impl.h); buildImpl() runs
+// the solver's own build and refinement schedule.
 #include <benchmark/benchmark.h>
 #include <embree3/rtcore.h>
 #include <tbb/global_control.h>
@@ -29,6 +28,7 @@
 #include "dirclust/sh.h"
 #include "dirclust/solver.h"
 #include "dirclust/visibility.h"
+#include "refine/schedule.h"
 #include "solver_impl.h"
 
 namespace {
@@ -74,28 +74,22 @@ SolverOptions sceneOptions(const Scene& scene, int shOrder) {
 
 /// Solver::solve up to a refined, swept state: Impl::build (frame, elements, clusters and
 /// their SH pools, emitted power, Embree, closure probes, cluster intensities), then with
-/// `refine` BF refinement from epsilonStartFactor·ε down to ε with four gather–push–pull
-/// sweeps per pass (no extrapolation, no convergence test, no settling criterion).
+/// `refine` the solver's refinement schedule (refine/schedule.h) with four gather–push–pull
+/// sweeps after every pass (no extrapolation, no convergence test).
 std::unique_ptr<Impl> buildImpl(const Scene& scene, const SolverOptions& options, bool refine) {
     auto impl = std::make_unique<Impl>(scene, options);
     Impl& d = *impl;
-    d.start = 0;  // refinePass checks elapsed() only against a deadline, and none is given
+    d.start = 0;  // the schedule checks elapsed() only against a deadline, and none is given
     d.build();
     if (!refine) return impl;
-    d.initialLinks();
-    double eps = options.epsilon * std::max(1.0, options.epsilonStartFactor);
-    for (;;) {
-        const bool refined = d.refinePass(eps, 0);
-        d.h.collectLeaves();
-        d.sortLinks();
-        d.computeClosure();
+    d.refinement.initialLinks(d.links);
+    runRefinementSchedule(d, 0, [&](const SchedulePass&) {
         for (int sweep = 0; sweep < 4; ++sweep) {
             d.gather(false);
             d.pushPull(false);
         }
-        if ((eps <= options.epsilon && !refined) || d.stats.memoryLimited) break;
-        eps = std::max(options.epsilon, eps * 0.5);
-    }
+        return true;
+    });
     return impl;
 }
 

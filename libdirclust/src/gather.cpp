@@ -22,7 +22,7 @@ void Impl::sortLinks(bool releaseBuffers) {
             for (size_t i = range.begin(); i != range.end(); ++i) keys[i] = uint64_t(links[i].receiver) << 32 | uint64_t(i);
         });
         tbb::parallel_sort(keys.begin(), keys.end());
-        LargeVector<Link>& sorted = spareLinks;
+        LargeVector<Link>& sorted = refinement.spare();
         sorted.resize(links.size());
         tbb::parallel_for(tbb::blocked_range<size_t>(0, links.size(), 4096), [&](const tbb::blocked_range<size_t>& range) {
             for (size_t i = range.begin(); i != range.end(); ++i) sorted[i] = links[uint32_t(keys[i])];
@@ -35,8 +35,8 @@ void Impl::sortLinks(bool releaseBuffers) {
     // held through the sweeps (34.6 M links without clustering: 1.4 GB) to save faults
     // worth a few percent of a pass over that many links.
     constexpr size_t kKeepSpareBytes = size_t(64) << 20;
-    if (releaseBuffers) releaseRefinementBuffers();
-    else if (spareLinks.capacity() * sizeof(Link) > kKeepSpareBytes) LargeVector<Link>().swap(spareLinks);
+    if (releaseBuffers) refinement.releaseBuffers();
+    else if (refinement.spare().capacity() * sizeof(Link) > kKeepSpareBytes) LargeVector<Link>().swap(refinement.spare());
     linkBegin.clear();
     receivers.clear();
     for (uint32_t i = 0; i < links.size(); ++i)
@@ -73,6 +73,11 @@ void Impl::sortLinks(bool releaseBuffers) {
     stats.clusterLinks = 0;
     for (const Link& l : links)
         if (refKind(l.source) == NodeKind::Cluster || refKind(l.receiver) == NodeKind::Cluster) ++stats.clusterLinks;
+}
+
+void Impl::releaseSweepArrays() {
+    LargeVector<std::array<double, 3>>().swap(impulse);
+    LargeVector<std::array<float, 4>>().swap(pushDirection);
 }
 
 void Impl::gather(bool unit) {

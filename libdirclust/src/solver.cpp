@@ -15,6 +15,7 @@
 
 #include "dirclust/error.h"
 #include "dirclust/light.h"
+#include "refine/schedule.h"
 #include "solver_impl.h"
 
 namespace dirclust {
@@ -74,6 +75,31 @@ void SolverOptions::validate() const {
     // Links are indexed in 32 bits (the sort's keys, the refinement's slots, the CSR rows),
     // with room for the splits of a wave past the limit.
     if (maxLinks < 1 || maxLinks > 4'000'000'000ull) bad("max_links", std::to_string(maxLinks), "is outside 1..4000000000");
+}
+
+size_t Impl::bytesAfterSplit(size_t linkCount) const {
+    // What the solver holds once this split is made and the links are sorted, with the
+    // transients: a vector that must grow holds its old and its new (doubled) buffer at
+    // once; the links exist up to three times during refinement (the wave, kept and next;
+    // one spare buffer stays from pass to pass until the last); each link then gets an
+    // impulse and CSR entries; each element a leaf entry.
+    auto grown = [](size_t size, size_t capacity, size_t added, size_t bytes) {
+        if (size + added <= capacity) return capacity * bytes;
+        const size_t next = std::max(size + added, 2 * capacity);
+        return (capacity + next) * bytes;
+    };
+    const size_t glossyBytes = (h.glossyIncident.capacity() + h.glossyIncidentLight.capacity() + h.glossyOut.capacity()) * sizeof(double);
+    const size_t clusterBytes = h.clusters.capacity() * sizeof(Cluster) +
+                                (h.clusterProjectedArea.capacity() + h.clusterIntensity.capacity() + h.clusterStored.capacity() +
+                                 h.clusterStoredLight.capacity() + h.clusterImax.capacity() + h.rootAreaPrefix.capacity() +
+                                 h.rootPowerPrefix.capacity()) *
+                                    sizeof(double) +
+                                h.rootAxisArea.bytes() + h.rootAxisPower.bytes() + slotBytes();
+    const size_t embreeBytes = visibility ? size_t(visibility->bytes()) : 0;
+    return clusterBytes + glossyBytes + embreeBytes + h.fineSurfaceBytes + grown(h.elements.size(), h.elements.capacity(), 4, sizeof(Element)) +
+           h.elements.size() * (sizeof(uint32_t) + options.outputBytesPerLeaf) +
+           (linkCount + 4) * (3 * sizeof(Link) + sizeof(std::array<double, 3>) + sizeof(std::array<float, 4>) +
+                               2 * sizeof(uint32_t));
 }
 
 double Impl::elapsed() const {
@@ -188,33 +214,19 @@ void Solver::solve(const ProgressCallback& progress) {
     if (!report("build", 1)) return;
 
     const double refineDeadline = budget > 0 ? 0.6 * budget : 0;
-    d.initialLinks();
+    d.refinement.initialLinks(d.links);
     if (const size_t needed = d.bytesAfterSplit(d.links.size()); opt.maxMemoryBytes > 0 && needed > opt.maxMemoryBytes)
         throw Error("memory limit: the unrefined hierarchy of this scene needs about " + std::to_string(needed) +
                     " bytes, more than the " + std::to_string(opt.maxMemoryBytes) + " bytes the solver may use");
-    double eps = opt.epsilon * std::max(1.0, opt.epsilonStartFactor);
     std::vector<Rgb> previous;
     int iterations = 0;
     double residual = 1, lambda = 0, iterationError = 1;
-    bool stopAll = false;
-    double refineTime = 0, solveTime = 0;
+    double solveTime = 0;
 
-    for (int pass = 0; !stopAll; ++pass) {
-        const double t0 = d.elapsed();
-        const size_t linksBefore = d.links.size();
-        const bool refined = d.refinePass(eps, refineDeadline);
-        // At the target ε each pass re-reads the refined solution; once a pass changes less
-        // than opt.refinementSettle of the links, the hierarchy has settled and this pass is
-        // the last (cubes: passes 7-10 added 0.6% of the links for 20% of the time).
-        const bool settled = eps <= opt.epsilon && pass > 0 &&
-                             double(d.links.size()) < double(linksBefore) * (1 + opt.refinementSettle);
-        if (d.stats.memoryLimited) d.stats.stopReason = "memory limit";
-        const bool finalPass = (eps <= opt.epsilon && (!refined || settled)) || d.stats.budgetExhausted || d.stats.memoryLimited;
-        d.h.collectLeaves();
-        d.sortLinks(finalPass);  // after the last pass, the refinement's buffers go before the sweeps' arrays come
-        d.computeClosure();
-        d.stats.refinementPasses = pass + 1;
-        refineTime += d.elapsed() - t0;
+    const double refineTime = runRefinementSchedule(d, refineDeadline, [&](const SchedulePass& p) {
+        const double eps = p.epsilon;
+        const bool finalPass = p.last;
+        bool stopAll = false;
         // Sweeps: a few per intermediate pass (enough to inform the next refinement), to
         // convergence on the final one.
         const double t1 = d.elapsed();
@@ -329,9 +341,8 @@ void Solver::solve(const ProgressCallback& progress) {
             }
         }
         solveTime += d.elapsed() - t1;
-        if (finalPass) break;
-        eps = std::max(opt.epsilon, eps * 0.5);
-    }
+        return !stopAll;
+    });
     if (d.stats.budgetExhausted && d.stats.stopReason.empty()) d.stats.stopReason = "time budget";
     if (d.stats.stopReason.empty()) d.stats.stopReason = d.stats.converged ? "converged" : "iteration limit";
 

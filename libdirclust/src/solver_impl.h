@@ -13,6 +13,7 @@
 #include "hierarchy/hierarchy.h"
 #include "links/evaluate.h"
 #include "links/link.h"
+#include "refine/pass.h"
 #include "rng.h"
 
 namespace dirclust::detail {
@@ -35,10 +36,7 @@ struct Impl {
     LinkEvaluator evaluator() const { return {h, *visibility, options}; }
 
     LargeVector<Link> links;
-    /// A link buffer the refinement passes and the sort reuse, released after the last pass.
-    LargeVector<Link> spareLinks;
-    std::vector<uint8_t> waveAction;
-    std::vector<uint32_t> waveSlot;
+    Refinement refinement{h, options};
     std::vector<uint32_t> linkBegin;  ///< CSR over receivers after sortLinks()
     std::vector<NodeRef> receivers;   ///< receiver of each CSR row
     LargeVector<std::array<double, 3>> impulse;  ///< E⊥ per link (immediate push)
@@ -47,23 +45,16 @@ struct Impl {
     /// Per cluster-receiver link (from firstClusterLink): direction, and 1 if from a light.
     LargeVector<std::array<float, 4>> pushDirection;
 
-    // refine.cpp
-    void initialLinks();
-    bool refinePass(double epsilon, double deadline);
-    void releaseRefinementBuffers();
-    bool needsRefinement(const Link& link, double threshold) const;
-    /// Whether a link's ends are too close for a point-to-point estimate and what it could
-    /// carry is significant: refined without being evaluated (geometry and bounds only).
-    bool tooClose(const Link& link, double threshold) const;
-    /// Estimated bytes of the solver's data after one more split with `linkCount` links.
+    /// Estimated bytes of the solver's data after one more split with `linkCount` links
+    /// (solver.cpp): what the refinement's memory limit is checked against.
     size_t bytesAfterSplit(size_t linkCount) const;
-    /// The visible fraction a refined link passes to its children, for their oracle.
-    uint8_t childVisible(const Link& l) const;
 
     // gather.cpp
     /// Links by receiver, the CSR rows and the per-link arrays; with `releaseBuffers` the
-    /// refinement's buffers are freed first (releaseRefinementBuffers).
+    /// refinement's buffers are freed first (Refinement::releaseBuffers).
     void sortLinks(bool releaseBuffers = false);
+    /// Frees the per-link arrays of the sweeps (impulse, pushDirection) while refining.
+    void releaseSweepArrays();
     void gather(bool unit);
     void pushPull(bool unit);
     /// Irradiance pushed to a surface of normal `nrm` below `leafCluster` by the links of the

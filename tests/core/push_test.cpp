@@ -48,7 +48,7 @@ PushCounts comparePushes(const Scene& scene) {
     options.epsilon = 2e-3;
     options.validate();
     Impl d(scene, options);
-    test::refineAndSweep(d, options, 3);
+    test::refineAndSweep(d, 3);
     // A sweep's gather sets the links' impulses; the push then fills the slots from them.
     d.gather(false);
     d.pushPull(false);

@@ -1,4 +1,4 @@
-// White-box test of link refinement (refine.cpp): every link is refined on an estimate of
+// White-box test of link refinement (refine/): every link is refined on an estimate of
 // its transfer (the oracle) that is independent of its own samples; that estimate must not
 // be zero where the link carries light, or the link is never refined however much it carries.
 #include <gtest/gtest.h>
@@ -53,7 +53,7 @@ TEST_P(Refinement, NoLinkThatCarriesLightHasAZeroOracle) {
     options.seed = GetParam();
     options.validate();
     Impl d(scene, options);
-    test::refineAndSweep(d, options, 4);
+    test::refineAndSweep(d, 4);
     // The power each link carries at the current radiosities: B_s F A_r, or I_s(ω) G P_r(−ω).
     double total = 0, zeroOracle = 0;
     size_t zeroCount = 0;
@@ -104,7 +104,7 @@ TEST_P(SourceVariation, ExactLinksCarryTheTransferOfTheirSourcesUnevenRadiosity)
     options.seed = GetParam();
     options.validate();
     Impl d(scene, options);
-    test::refineAndSweep(d, options, 4);
+    test::refineAndSweep(d, 4);
     ASSERT_GT(d.h.elements[d.h.roots[0]].normal.x, 0.99);
     ASSERT_LT(d.h.elements[d.h.roots[1]].normal.y, -0.99);
     // Through the links: Σ B_s F A_r over the wall → ceiling links, per unit ceiling area.

@@ -1,31 +1,27 @@
-// The solver's refinement passes as `Solver::solve` runs them, for the white-box tests of
-// the solver's internals (detail::Impl).
+// The solver's refinement schedule (refine/schedule.h), as `Solver::solve` runs it, with a
+// fixed number of sweeps after every pass, for the white-box tests of the solver's
+// internals (detail::Impl).
 #pragma once
 
-#include <algorithm>
-
+#include "refine/schedule.h"
 #include "solver_impl.h"
 
 namespace dirclust::test {
 
-/// Builds the hierarchy and runs the refinement passes from 8ε down to ε, each followed by
-/// `sweeps` gather/push-pull sweeps (so that clusters radiate for the next pass), until a
-/// pass at ε refines nothing. The final pass's sweeps to convergence are left out.
-inline void refineAndSweep(detail::Impl& d, const SolverOptions& options, int sweeps) {
-    d.start = 0;
+/// Builds the hierarchy and runs the refinement schedule from epsilonStartFactor·ε down to
+/// ε, each pass followed by `sweeps` gather/push-pull sweeps (so that clusters radiate for
+/// the next pass), instead of the solve's extrapolated sweeps to convergence on the last.
+inline void refineAndSweep(detail::Impl& d, int sweeps) {
+    d.start = 0;  // no deadline is given: elapsed() only times the passes
     d.build();
-    d.initialLinks();
-    for (double eps = options.epsilon * 8;; eps = std::max(options.epsilon, eps / 2)) {
-        const bool refined = d.refinePass(eps, 0);
-        d.h.collectLeaves();
-        d.sortLinks();
-        d.computeClosure();
+    d.refinement.initialLinks(d.links);
+    detail::runRefinementSchedule(d, 0, [&](const detail::SchedulePass&) {
         for (int sweep = 0; sweep < sweeps; ++sweep) {
             d.gather(false);
             d.pushPull(false);
         }
-        if (eps <= options.epsilon && !refined) break;
-    }
+        return true;
+    });
 }
 
 }  // namespace dirclust::test
