@@ -85,8 +85,8 @@ std::unique_ptr<Impl> buildImpl(const Scene& scene, const SolverOptions& options
     d.refinement.initialLinks(d.links);
     runRefinementSchedule(d, 0, [&](const SchedulePass&) {
         for (int sweep = 0; sweep < 4; ++sweep) {
-            d.gather(false);
-            d.pushPull(false);
+            d.sweeps.gather(false);
+            d.sweeps.pushPull(false);
         }
         return true;
     });
@@ -144,8 +144,8 @@ BENCHMARK(BM_ShAddTangentSphere)->ArgName("order")->Arg(2)->Arg(4)->Arg(8)->Arg(
 
 // ---------------------------------------------------------------- cluster P(ω), I(ω)
 
-/// Impl::projectedArea and Impl::intensity on every cluster of the scene in turn, at random
-/// directions; items = evaluations.
+/// Hierarchy::projectedArea and Hierarchy::intensity on every cluster of the scene in turn,
+/// at random directions; items = evaluations.
 void BM_ClusterProjectedArea(benchmark::State& state) {
     Impl& d = builtImpl(int(state.range(0)));
     const std::vector<Vec3>& directions = randomDirections();
@@ -245,7 +245,7 @@ BENCHMARK(BM_EvaluateLink)
 
 // ---------------------------------------------------------------- push–pull
 
-/// One Impl::pushPull sweep (push to the leaves, leaf radiosity, pull through elements and
+/// One Sweeps::pushPull sweep (push to the leaves, leaf radiosity, pull through elements and
 /// clusters) on the refined scene; items = leaf elements. `threads:0` = all hardware threads.
 /// Rates use wall-clock time here (the sweep is a TBB loop), CPU time everywhere else.
 void BM_PushPull(benchmark::State& state) {
@@ -254,7 +254,7 @@ void BM_PushPull(benchmark::State& state) {
     tbb::global_control limit(tbb::global_control::max_allowed_parallelism,
                               threads > 0 ? size_t(threads) : size_t(std::max(1u, std::thread::hardware_concurrency())));
     for (auto _ : state) {
-        d.pushPull(false);
+        d.sweeps.pushPull(false);
         benchmark::ClobberMemory();
     }
     state.SetItemsProcessed(int64_t(state.iterations()) * int64_t(d.h.leaves.size()));
@@ -281,7 +281,7 @@ const RayFixture& rayFixture() {
     static const RayFixture fixture = [] {
         const Scene& scene = benchScene();
         RayFixture f;
-        // The solver's own normalised frame (Impl::chooseFrame).
+        // The solver's own normalised frame (Hierarchy::toLocal).
         const Impl& frame = builtImpl(2);
         f.origin = frame.h.worldOrigin;
         f.scale = frame.h.worldScale;

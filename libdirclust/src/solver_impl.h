@@ -1,5 +1,12 @@
-// Internal data of the solver: the hierarchy (hierarchy/), the links, and the arrays of the
-// sweeps. Indices, not pointers; SH coefficients in contiguous arrays.
+// The solver's internals (detail::Impl behind Solver): a composition of its four parts,
+//
+//   hierarchy/  Hierarchy      elements, clusters, lights, their radiometry, root sampling
+//   links/      LinkEvaluator  the transfer of each link kind, visibility, the oracle's estimate
+//   refine/     Refinement     the oracle's rules, one pass in waves, the ε schedule
+//   sweeps/     Sweeps         gather, push/pull, closure, iteration with extrapolation
+//
+// and what joins them: the links, the build sequence, the link sort, the memory model and
+// the statistics (solver_impl.cpp). Solver::solve (solver.cpp) drives them.
 #pragma once
 
 #include <array>
@@ -14,73 +21,39 @@
 #include "links/evaluate.h"
 #include "links/link.h"
 #include "refine/pass.h"
+#include "sweeps/iteration.h"
+#include "sweeps/sweeps.h"
 #include "rng.h"
 
 namespace dirclust::detail {
 
 struct Impl {
+    Impl(const Scene& s, const SolverOptions& o) : scene(s), options(o), h(scene, options) {}
+
     const Scene& scene;
     SolverOptions options;
     SolverStats stats;
     Hierarchy h;
-    std::unique_ptr<Visibility> visibility;
-
-    /// Hierarchy, Embree, closure probes and the first cluster pull: everything before
-    /// refinement (solver.cpp).
-    void build();
-    double start = 0;
-
-    Impl(const Scene& s, const SolverOptions& o) : scene(s), options(o), h(scene, options) {}
-
-    /// Link evaluation against the hierarchy and the visibility scene (links/evaluate.h).
-    LinkEvaluator evaluator() const { return {h, *visibility, options}; }
-
+    std::unique_ptr<Visibility> visibility;  ///< the scene's Embree scene (after build)
     LargeVector<Link> links;
     Refinement refinement{h, options};
-    std::vector<uint32_t> linkBegin;  ///< CSR over receivers after sortLinks()
-    std::vector<NodeRef> receivers;   ///< receiver of each CSR row
-    LargeVector<std::array<double, 3>> impulse;  ///< E⊥ per link (immediate push)
-    std::vector<uint32_t> clusterLinkBegin;  ///< per cluster: its links in `links`
-    uint32_t firstClusterLink = 0;           ///< links[firstClusterLink..] have cluster receivers
-    /// Per cluster-receiver link (from firstClusterLink): direction, and 1 if from a light.
-    LargeVector<std::array<float, 4>> pushDirection;
+    Sweeps sweeps{h, links, options};
 
-    /// Estimated bytes of the solver's data after one more split with `linkCount` links
-    /// (solver.cpp): what the refinement's memory limit is checked against.
-    size_t bytesAfterSplit(size_t linkCount) const;
-
-    // gather.cpp
-    /// Links by receiver, the CSR rows and the per-link arrays; with `releaseBuffers` the
-    /// refinement's buffers are freed first (Refinement::releaseBuffers).
+    /// Hierarchy, Embree, closure probes, the first cluster pull and the push's normal
+    /// slots: everything before refinement.
+    void build();
+    /// Link evaluation against the hierarchy and the visibility scene (links/evaluate.h).
+    LinkEvaluator evaluator() const { return {h, *visibility, options}; }
+    /// Links by receiver and the sweeps' per-link arrays (Sweeps::index); with
+    /// `releaseBuffers` (after the last pass) the refinement's buffers are freed first.
     void sortLinks(bool releaseBuffers = false);
-    /// Frees the per-link arrays of the sweeps (impulse, pushDirection) while refining.
-    void releaseSweepArrays();
-    void gather(bool unit);
-    void pushPull(bool unit);
-    /// Irradiance pushed to a surface of normal `nrm` below `leafCluster` by the links of the
-    /// clusters above it (immediate push); with gorder >= 0 also its incident D (glossy).
-    void pushFromClusters(uint32_t leafCluster, const Vec3& nrm, Rgb& surface, Rgb& light, int gorder, double* gs,
-                          double* gl, double* y, uint32_t stop = kNone) const;  ///< up to, not including, `stop`
-    /// The normal slots of the push (gather.cpp): per slot its normal, cluster, and slot in
-    /// the parent cluster (kNone if the parent has none); per root its slot in the first
-    /// cluster above it that has slots (kNone if none); slots by level, level 0 first.
-    void buildNormalSlots();
-    std::vector<Vec3> slotNormal;
-    std::vector<uint32_t> slotCluster, slotParent, rootSlot, levelSlotBegin;
-    std::vector<std::array<Rgb, 2>> slotPush;  ///< per slot, this sweep: surface and light irradiance
-    size_t slotBytes() const {
-        return slotNormal.capacity() * sizeof(Vec3) + slotPush.capacity() * sizeof(std::array<Rgb, 2>) +
-               (slotCluster.capacity() + slotParent.capacity() + rootSlot.capacity() + levelSlotBegin.capacity()) * sizeof(uint32_t);
-    }
-    /// Per leaf, the last sweep: the irradiance × area that closure normalisation added to
-    /// what its links gathered (SolverStats::closurePower).
-    std::vector<double> closureAdded;
-    void pullElements();
-    void pullClusters(bool unit);
-    void pullCluster(uint32_t cluster);  ///< one cluster's I(ω) and bound from its children
-    /// A glossy slot's outgoing intensity from its incident distributions (BRDF transfer).
-    void glossyOutgoing(uint32_t slot, const double* incidentSurface, const double* incidentLight, float closure);
-    void computeClosure();
+    /// Estimated bytes of the solver's data after one more split with `linkCount` links:
+    /// what the refinement's memory limit is checked against.
+    size_t bytesAfterSplit(size_t linkCount) const;
+    /// Counts, energy balance, the error estimate and memory into `stats`, after the solve.
+    void finishStats(const Convergence& convergence);
+
+    double start = 0;  ///< steady-clock seconds at the start of the solve
     double elapsed() const;
 };
 

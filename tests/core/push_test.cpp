@@ -1,6 +1,6 @@
-// White-box tests of the immediate push (gather.cpp): the irradiance a root element gets
-// through the clusters above it, summed once per distinct normal below each cluster (its
-// normal slots), must be what walking that root's own cluster chain gives.
+// White-box tests of the immediate push (sweeps/push_pull.cpp): the irradiance a root
+// element gets through the clusters above it, summed once per distinct normal below each
+// cluster (its normal slots), must be what walking that root's own cluster chain gives.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -50,12 +50,12 @@ PushCounts comparePushes(const Scene& scene) {
     Impl d(scene, options);
     test::refineAndSweep(d, 3);
     // A sweep's gather sets the links' impulses; the push then fills the slots from them.
-    d.gather(false);
-    d.pushPull(false);
+    d.sweeps.gather(false);
+    d.sweeps.pushPull(false);
     PushCounts counts;
-    counts.slots = d.slotNormal.size();
-    auto linksOf = [&](uint32_t c) { return size_t(d.clusterLinkBegin[c + 1] - d.clusterLinkBegin[c]); };
-    for (uint32_t c : d.slotCluster) counts.pushWork += linksOf(c);
+    counts.slots = d.sweeps.slotNormal.size();
+    auto linksOf = [&](uint32_t c) { return size_t(d.sweeps.clusterLinkBegin[c + 1] - d.sweeps.clusterLinkBegin[c]); };
+    for (uint32_t c : d.sweeps.slotCluster) counts.pushWork += linksOf(c);
     double y[shCount(kMaxShOrder)];
     for (uint32_t r = 0; r < d.h.roots.size(); ++r) {
         EXPECT_EQ(d.h.roots[r], r);  // the push shares by root only when root i is element i
@@ -64,22 +64,22 @@ PushCounts comparePushes(const Scene& scene) {
         size_t walk = 0;
         for (uint32_t c = e.cluster; c != detail::kNone; c = d.h.clusters[c].parent) walk += linksOf(c);
         counts.walkWork += walk;
-        const uint32_t slot = d.rootSlot[r];
+        const uint32_t slot = d.sweeps.rootSlot[r];
         if (slot == detail::kNone) {
             counts.pushWork += walk;
             continue;
         }
         ++counts.roots;
-        const uint32_t first = d.slotCluster[slot];
+        const uint32_t first = d.sweeps.slotCluster[slot];
         for (uint32_t c = e.cluster; c != first; c = d.h.clusters[c].parent) counts.pushWork += linksOf(c);
         uint32_t top = slot;
-        while (d.slotParent[top] != detail::kNone) top = d.slotParent[top];
-        ++(d.h.clusters[d.slotCluster[top]].parent == detail::kNone ? counts.reachTop : counts.walkAbove);
+        while (d.sweeps.slotParent[top] != detail::kNone) top = d.sweeps.slotParent[top];
+        ++(d.h.clusters[d.sweeps.slotCluster[top]].parent == detail::kNone ? counts.reachTop : counts.walkAbove);
         // What the push gives: the clusters below the first with slots, then the slot.
         Rgb surface, light, below, belowLight;
-        d.pushFromClusters(e.cluster, e.normal, surface, light, -1, nullptr, nullptr, y);
-        d.pushFromClusters(e.cluster, e.normal, below, belowLight, -1, nullptr, nullptr, y, first);
-        const Rgb pushed = below + d.slotPush[slot][0], pushedLight = belowLight + d.slotPush[slot][1];
+        d.sweeps.pushFromClusters(e.cluster, e.normal, surface, light, -1, nullptr, nullptr, y);
+        d.sweeps.pushFromClusters(e.cluster, e.normal, below, belowLight, -1, nullptr, nullptr, y, first);
+        const Rgb pushed = below + d.sweeps.slotPush[slot][0], pushedLight = belowLight + d.sweeps.slotPush[slot][1];
         // The same terms summed in another order (top-down instead of bottom-up), with the
         // slot's normal, which is within 1 − kSameNormal = 1e-12 of the root's in cosine:
         // agreement to 1e-9 of the sum leaves room for the ~1e-16 rounding of each of a few

@@ -17,8 +17,8 @@ inline void refineAndSweep(detail::Impl& d, int sweeps) {
     d.refinement.initialLinks(d.links);
     detail::runRefinementSchedule(d, 0, [&](const detail::SchedulePass&) {
         for (int sweep = 0; sweep < sweeps; ++sweep) {
-            d.gather(false);
-            d.pushPull(false);
+            d.sweeps.gather(false);
+            d.sweeps.pushPull(false);
         }
         return true;
     });

@@ -1,6 +1,6 @@
 // A link: a transfer of light from a source node (element, cluster or point light) to a
 // receiver node, with what its evaluation (links/evaluate.h) and the refinement oracle
-// (refine.cpp) know of it.
+// (refine/oracle.h) know of it.
 #pragma once
 
 #include <array>

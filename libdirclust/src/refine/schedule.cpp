@@ -22,7 +22,7 @@ double runRefinementSchedule(Impl& d, double deadline, const PassSweeps& sweeps)
         const size_t linksBefore = d.links.size();
         // The per-link arrays of the sweeps are rebuilt after the pass (sortLinks): not held
         // through it.
-        d.releaseSweepArrays();
+        d.sweeps.releaseLinkArrays();
         const PassResult result = d.refinement.pass(d.links, d.evaluator(), eps, limits);
         if (result.memoryLimited) d.stats.memoryLimited = true;
         if (result.deadlineReached) d.stats.budgetExhausted = true;
@@ -35,7 +35,7 @@ double runRefinementSchedule(Impl& d, double deadline, const PassSweeps& sweeps)
         const bool last = (eps <= opt.epsilon && (!result.refined || settled)) || d.stats.budgetExhausted || d.stats.memoryLimited;
         d.h.collectLeaves();
         d.sortLinks(last);  // after the last pass, the refinement's buffers go before the sweeps' arrays come
-        d.computeClosure();
+        d.sweeps.computeClosure();
         d.stats.refinementPasses = pass + 1;
         refineTime += d.elapsed() - t0;
         if (!sweeps({pass, eps, last}) || last) break;

@@ -1,147 +1,20 @@
-// Gather, push and pull (paper 3.3-3.4). Links are grouped by receiver so each receiver
-// is written by one task: results are independent of the thread count.
+// Push and pull (paper 3.4): what clusters and coarse elements received goes down to the
+// leaves (the immediate push of E⊥ impulses, shared by normal slots, or the stored SH), the
+// leaves compute their radiosity or glossy intensity, and the result goes back up.
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 
 #include <tbb/parallel_for.h>
-#include <tbb/parallel_sort.h>
 
-#include "solver_impl.h"
+#include "sweeps/sweeps.h"
 
 namespace dirclust::detail {
-
-void Impl::sortLinks(bool releaseBuffers) {
-    // By receiver, and in refinement order within a receiver (what a stable sort gives),
-    // through 8-byte keys sorted in parallel and one parallel gather of the links: the
-    // stable sort of the 40-byte links was serial, 2% of a `cubes` solve.
-    {
-        LargeVector<uint64_t> keys(links.size());
-        tbb::parallel_for(tbb::blocked_range<size_t>(0, links.size(), 4096), [&](const tbb::blocked_range<size_t>& range) {
-            for (size_t i = range.begin(); i != range.end(); ++i) keys[i] = uint64_t(links[i].receiver) << 32 | uint64_t(i);
-        });
-        tbb::parallel_sort(keys.begin(), keys.end());
-        LargeVector<Link>& sorted = refinement.spare();
-        sorted.resize(links.size());
-        tbb::parallel_for(tbb::blocked_range<size_t>(0, links.size(), 4096), [&](const tbb::blocked_range<size_t>& range) {
-            for (size_t i = range.begin(); i != range.end(); ++i) sorted[i] = links[uint32_t(keys[i])];
-        });
-        links.swap(sorted);
-        sorted.clear();
-    }
-    // The spare (now the unsorted buffer) is kept for the next pass only while it is small:
-    // there it saves page faults that are a tenth of a `cubes` solve; a large one would be
-    // held through the sweeps (34.6 M links without clustering: 1.4 GB) to save faults
-    // worth a few percent of a pass over that many links.
-    constexpr size_t kKeepSpareBytes = size_t(64) << 20;
-    if (releaseBuffers) refinement.releaseBuffers();
-    else if (refinement.spare().capacity() * sizeof(Link) > kKeepSpareBytes) LargeVector<Link>().swap(refinement.spare());
-    linkBegin.clear();
-    receivers.clear();
-    for (uint32_t i = 0; i < links.size(); ++i)
-        if (i == 0 || links[i].receiver != links[i - 1].receiver) {
-            linkBegin.push_back(i);
-            receivers.push_back(links[i].receiver);
-        }
-    linkBegin.push_back(uint32_t(links.size()));
-    clusterLinkBegin.assign(h.clusters.size() + 1, 0);
-    // Cluster refs sort after element refs (kind bits), so each cluster's links are one run.
-    std::vector<uint32_t> counts(h.clusters.size(), 0);
-    uint32_t firstClusterLink = uint32_t(links.size());
-    for (uint32_t i = 0; i < links.size(); ++i)
-        if (refKind(links[i].receiver) == NodeKind::Cluster) {
-            firstClusterLink = std::min(firstClusterLink, i);
-            ++counts[refIndex(links[i].receiver)];
-        }
-    uint32_t acc = firstClusterLink;
-    for (size_t c = 0; c < h.clusters.size(); ++c) {
-        clusterLinkBegin[c] = acc;
-        acc += counts[c];
-    }
-    clusterLinkBegin[h.clusters.size()] = acc;
-    impulse.assign(links.size(), {0, 0, 0});
-    // Direction and source kind of each cluster-receiver link, packed for the push.
-    this->firstClusterLink = firstClusterLink;
-    pushDirection.resize(links.size() - firstClusterLink);
-    for (uint32_t i = firstClusterLink; i < links.size(); ++i) {
-        const Link& l = links[i];
-        pushDirection[i - firstClusterLink] = {l.direction[0], l.direction[1], l.direction[2],
-                                               refKind(l.source) == NodeKind::Light ? 1.0f : 0.0f};
-    }
-    stats.links = links.size();
-    stats.clusterLinks = 0;
-    for (const Link& l : links)
-        if (refKind(l.source) == NodeKind::Cluster || refKind(l.receiver) == NodeKind::Cluster) ++stats.clusterLinks;
-}
-
-void Impl::releaseSweepArrays() {
-    LargeVector<std::array<double, 3>>().swap(impulse);
-    LargeVector<std::array<float, 4>>().swap(pushDirection);
-}
-
-void Impl::gather(bool unit) {
-    const size_t n = size_t(shCount(h.clusterOrder));
-    const bool stored = options.gather == GatherMode::StoredIncoming;
-    if (stored) {
-        std::fill(h.clusterStored.begin(), h.clusterStored.end(), 0.0);
-        std::fill(h.clusterStoredLight.begin(), h.clusterStoredLight.end(), 0.0);
-    }
-    for (Element& e : h.elements) e.gatheredExact = e.gatheredSurface = e.gatheredLight = Rgb();
-    if (!unit) {
-        std::fill(h.glossyIncident.begin(), h.glossyIncident.end(), 0.0);
-        std::fill(h.glossyIncidentLight.begin(), h.glossyIncidentLight.end(), 0.0);
-    }
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, receivers.size(), 16), [&](const tbb::blocked_range<size_t>& range) {
-        double y[shCount(kMaxShOrder)];
-        for (size_t row = range.begin(); row != range.end(); ++row) {
-            const NodeRef r = receivers[row];
-            for (uint32_t li = linkBegin[row]; li < linkBegin[row + 1]; ++li) {
-                const Link& l = links[li];
-                const bool fromLight = refKind(l.source) == NodeKind::Light;
-                if (unit && fromLight) continue;
-                const Vec3 w{l.direction[0], l.direction[1], l.direction[2]};
-                if (l.kind == LinkKind::Exact) {
-                    const Element& es = h.elements[refIndex(l.source)];
-                    Element& er = h.elements[refIndex(r)];
-                    er.gatheredExact += (unit ? Rgb(1.0) : es.radiosity) * double(l.transfer);
-                    continue;
-                }
-                const Rgb perp = h.intensity(l.source, w, unit) * double(l.transfer);
-                if (refKind(r) == NodeKind::Element) {
-                    Element& er = h.elements[refIndex(r)];
-                    const Rgb e = perp * std::max(0.0, -dot(er.normal, w));
-                    if (fromLight) er.gatheredLight += e;
-                    else er.gatheredSurface += e;
-                    if (!unit && er.glossy >= 0) {
-                        // A glossy receiver keeps the direction: D += E⊥ Y(ω).
-                        const size_t slot = size_t(er.glossy);
-                        const int order = h.glossyOrder[slot];
-                        const size_t gn = size_t(shCount(order));
-                        shEvaluate(order, w, y);
-                        double* D = &(fromLight ? h.glossyIncidentLight : h.glossyIncident)[h.glossyOffset[slot]];
-                        for (int ch = 0; ch < 3; ++ch)
-                            for (size_t i = 0; i < gn; ++i) D[size_t(ch) * gn + i] += perp[ch] * y[i];
-                    }
-                } else if (!stored) {
-                    impulse[li] = {perp.r, perp.g, perp.b};
-                } else {
-                    shEvaluate(h.clusterOrder, w, y);
-                    double* D = fromLight ? &h.clusterStoredLight[size_t(refIndex(r)) * 3 * n]
-                                          : &h.clusterStored[size_t(refIndex(r)) * 3 * n];
-                    for (int ch = 0; ch < 3; ++ch)
-                        for (size_t i = 0; i < n; ++i) D[size_t(ch) * n + i] += perp[ch] * y[i];
-                }
-            }
-        }
-    });
-}
 
 /// Leaves whose normal is within this of their root's (cosine) share the root's push: the
 /// cosine factors then differ by at most ~1e-12 relative.
 constexpr double kSameNormal = 1 - 1e-12;
 
-void Impl::pushFromClusters(uint32_t leafCluster, const Vec3& nrm, Rgb& surface, Rgb& light, int gorder, double* gs,
+void Sweeps::pushFromClusters(uint32_t leafCluster, const Vec3& nrm, Rgb& surface, Rgb& light, int gorder, double* gs,
                             double* gl, double* y, uint32_t stop) const {
     const size_t gn = gorder >= 0 ? size_t(shCount(gorder)) : 0;
     // Local sums (the references could alias the arrays read here, which would keep the
@@ -177,7 +50,7 @@ void Impl::pushFromClusters(uint32_t leafCluster, const Vec3& nrm, Rgb& surface,
     light += Rgb(l0, l1, l2);
 }
 
-void Impl::pushPull(bool unit) {
+void Sweeps::pushPull(bool unit) {
     const size_t n = size_t(shCount(h.clusterOrder));
     const bool stored = options.gather == GatherMode::StoredIncoming;
     if (stored) {
@@ -332,7 +205,7 @@ void Impl::pushPull(bool unit) {
     pullClusters(false);
 }
 
-void Impl::pullElements() {
+void Sweeps::pullElements() {
     // Children were created after their parents, so a reverse sweep is bottom-up.
     for (size_t i = h.elements.size(); i-- > 0;) {
         Element& e = h.elements[i];
@@ -361,7 +234,7 @@ void Impl::pullElements() {
     }
 }
 
-void Impl::glossyOutgoing(uint32_t slot, const double* incidentSurface, const double* incidentLight, float closure) {
+void Sweeps::glossyOutgoing(uint32_t slot, const double* incidentSurface, const double* incidentLight, float closure) {
     const Element& e = h.elements[h.glossyElement[slot]];
     const GlossyTransfer& transfer = *h.glossyMaterials[e.material].transfer;
     const int order = h.glossyOrder[slot];
@@ -378,7 +251,7 @@ void Impl::glossyOutgoing(uint32_t slot, const double* incidentSurface, const do
     h.updateClampScale(slot);
 }
 
-void Impl::buildNormalSlots() {
+void Sweeps::buildNormalSlots() {
     // A cluster's distinct normals (to within kSameNormal) are merged from its children's,
     // bottom-up; it gets slots if it has fewer of them than roots below it (the push then
     // sums its links fewer times), and at most kMaxSlots (curved surfaces have as many
@@ -475,7 +348,7 @@ void Impl::buildNormalSlots() {
         if (s != kNone) s = renumber[s];
 }
 
-void Impl::pullClusters(bool unit) {
+void Sweeps::pullClusters(bool unit) {
     (void)unit;
     std::fill(h.clusterIntensity.begin(), h.clusterIntensity.end(), 0.0);
     std::fill(h.clusterImax.begin(), h.clusterImax.end(), 0.0);
@@ -490,7 +363,7 @@ void Impl::pullClusters(bool unit) {
     }
 }
 
-void Impl::pullCluster(uint32_t ci) {
+void Sweeps::pullCluster(uint32_t ci) {
     double y[shCount(kMaxShOrder)];
     {
         const Cluster& c = h.clusters[ci];
@@ -534,40 +407,6 @@ void Impl::pullCluster(uint32_t ci) {
                 }
             }
         }
-    }
-}
-
-void Impl::computeClosure() {
-    if (!options.closureNormalisation) {
-        for (Element& e : h.elements) e.closure = e.closureExact = 1;
-        return;
-    }
-    // Unit radiosity on every surface: the gathered irradiance of a leaf is then the sum of
-    // its form factors, which is 1 for a receiver that sees a closed environment. Exact
-    // element links (point-to-polygon factors) are right as they are; only the approximate
-    // part (cluster and intensity links) is scaled so that the sum reaches 1. Scaling the
-    // whole would let coarse links from dark sources, which refinement never resolves,
-    // amplify the accurate links that carry the light.
-    gather(true);
-    pushPull(true);
-    for (uint32_t li : h.leaves) {
-        Element& e = h.elements[li];
-        uint32_t root = li;
-        while (h.elements[root].parent != kNone) root = h.elements[root].parent;
-        const double exact = e.irradiance.r, approximate = e.irradiance.g;
-        e.irradiance = Rgb();
-        // Bounded to [0.1, 10] so that a receiver whose links are far from resolved cannot
-        // amplify noise without limit; isotropic clusters can be off by 4 in the direction of
-        // a flat cluster's normal (Φ/4π against BA/π).
-        // When there is (almost) no approximate part to absorb the deficit — everything
-        // refined to exact links, whose jittered receiver points leave a small noise in
-        // their sum — the whole sum is normalised instead.
-        e.closure = e.closureExact = 1;
-        if (!h.elements[root].closed) continue;
-        const double k = approximate > 0 ? (1.0 - exact) / approximate : 0.0;
-        const double total = exact + approximate;
-        if (exact < 1.0 && k > 0.1 && k < 10.0) e.closure = float(k);
-        else if (total > 0.5 && total < 2.0) e.closure = e.closureExact = float(1.0 / total);
     }
 }
 
