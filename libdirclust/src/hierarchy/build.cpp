@@ -517,7 +517,10 @@ void Hierarchy::buildClusters() {
     for (size_t i = 0; i < rootOrder.size(); ++i)
         rootAreaPrefix[i + 1] = rootAreaPrefix[i] + elements[rootOrder[i]].area;
     buildRootGuide();
+    buildClusterDistributions();
+}
 
+void Hierarchy::buildClusterDistributions() {
     clusterOrder = options.clustering == Clustering::Directional ? options.shOrder : 0;
     const size_t n = size_t(shCount(clusterOrder));
     clusterTangent.assign(size_t(clusterOrder + 1), 0.0);

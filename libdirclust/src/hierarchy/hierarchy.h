@@ -164,7 +164,10 @@ struct Hierarchy {
 private:
     void chooseFrame();
     void buildElements();
+    /// The cluster tree: a top-down median split of the roots (buildClusters), then the
+    /// clusters' SH orders, P(ω) and the truncation's ringing (buildClusterDistributions).
     void buildClusters();
+    void buildClusterDistributions();
     void buildFineSurfaces();
     void applyFineGeometry(Element& e) const;
     uint32_t addGlossySlot(uint32_t element, uint32_t frameHint);

@@ -51,18 +51,8 @@ void Sweeps::pushFromClusters(uint32_t leafCluster, const Vec3& nrm, Rgb& surfac
 }
 
 void Sweeps::pushPull(bool unit) {
-    const size_t n = size_t(shCount(h.clusterOrder));
     const bool stored = options.gather == GatherMode::StoredIncoming;
-    if (stored) {
-        // Push the stored distributions down once (pre-order: parents before children).
-        for (size_t c = 1; c < h.clusters.size(); ++c) {
-            const size_t p = h.clusters[c].parent;
-            for (size_t i = 0; i < 3 * n; ++i) {
-                h.clusterStored[c * 3 * n + i] += h.clusterStored[p * 3 * n + i];
-                h.clusterStoredLight[c * 3 * n + i] += h.clusterStoredLight[p * 3 * n + i];
-            }
-        }
-    }
+    if (stored) pushStoredDown();
     // Immediate push: a leaf receives, through every cluster above it, the impulse E⊥ of
     // each of that cluster's links times its own cosine. The sum depends only on the leaf's
     // normal and cluster chain, so it is computed once per root element and shared by the
@@ -75,44 +65,67 @@ void Sweeps::pushPull(bool unit) {
     bool rootsFirst = !stored;
     for (size_t i = 0; rootsFirst && i < h.roots.size(); ++i) rootsFirst = h.roots[i] == i;  // root i is element i
     std::vector<std::array<Rgb, 2>> rootPush;
-    if (rootsFirst) {
-        slotPush.resize(slotNormal.size());
-        for (size_t depth = 0; depth + 1 < levelSlotBegin.size(); ++depth) {
-            tbb::parallel_for(tbb::blocked_range<size_t>(levelSlotBegin[depth], levelSlotBegin[depth + 1], 16),
-                              [&](const tbb::blocked_range<size_t>& range) {
-                double y[shCount(kMaxShOrder)];
-                for (size_t j = range.begin(); j != range.end(); ++j) {
-                    const uint32_t c = slotCluster[j], p = h.clusters[c].parent;
-                    Rgb s, l;
-                    if (slotParent[j] != kNone) {
-                        s = slotPush[slotParent[j]][0];
-                        l = slotPush[slotParent[j]][1];
-                    } else if (p != kNone) {
-                        pushFromClusters(p, slotNormal[j], s, l, -1, nullptr, nullptr, y);  // ancestors without slots
-                    }
-                    pushFromClusters(c, slotNormal[j], s, l, -1, nullptr, nullptr, y, p);
-                    slotPush[j] = {s, l};
-                }
-            });
+    if (rootsFirst) pushToRoots(rootPush);
+    pushToLeaves(unit, rootsFirst, rootPush);
+    if (unit) return;
+    pullElements();
+    pullClusters(false);
+}
+
+void Sweeps::pushStoredDown() {
+    const size_t n = size_t(shCount(h.clusterOrder));
+    // Push the stored distributions down once (pre-order: parents before children).
+    for (size_t c = 1; c < h.clusters.size(); ++c) {
+        const size_t p = h.clusters[c].parent;
+        for (size_t i = 0; i < 3 * n; ++i) {
+            h.clusterStored[c * 3 * n + i] += h.clusterStored[p * 3 * n + i];
+            h.clusterStoredLight[c * 3 * n + i] += h.clusterStoredLight[p * 3 * n + i];
         }
-        rootPush.resize(h.roots.size());
-        tbb::parallel_for(tbb::blocked_range<size_t>(0, h.roots.size(), 64), [&](const tbb::blocked_range<size_t>& range) {
+    }
+}
+
+void Sweeps::pushToRoots(std::vector<std::array<Rgb, 2>>& rootPush) {
+    slotPush.resize(slotNormal.size());
+    for (size_t depth = 0; depth + 1 < levelSlotBegin.size(); ++depth) {
+        tbb::parallel_for(tbb::blocked_range<size_t>(levelSlotBegin[depth], levelSlotBegin[depth + 1], 16),
+                          [&](const tbb::blocked_range<size_t>& range) {
             double y[shCount(kMaxShOrder)];
-            for (size_t r = range.begin(); r != range.end(); ++r) {
-                const Element& e = h.elements[r];
-                if (e.cluster == kNone) continue;
-                // The clusters below the first one with slots, then that one's slot.
-                const uint32_t slot = rootSlot[r];
-                std::array<Rgb, 2>& push = rootPush[r];
-                pushFromClusters(e.cluster, e.normal, push[0], push[1], -1, nullptr, nullptr, y,
-                                 slot != kNone ? slotCluster[slot] : kNone);
-                if (slot != kNone) {
-                    push[0] += slotPush[slot][0];
-                    push[1] += slotPush[slot][1];
+            for (size_t j = range.begin(); j != range.end(); ++j) {
+                const uint32_t c = slotCluster[j], p = h.clusters[c].parent;
+                Rgb s, l;
+                if (slotParent[j] != kNone) {
+                    s = slotPush[slotParent[j]][0];
+                    l = slotPush[slotParent[j]][1];
+                } else if (p != kNone) {
+                    pushFromClusters(p, slotNormal[j], s, l, -1, nullptr, nullptr, y);  // ancestors without slots
                 }
+                pushFromClusters(c, slotNormal[j], s, l, -1, nullptr, nullptr, y, p);
+                slotPush[j] = {s, l};
             }
         });
     }
+    rootPush.resize(h.roots.size());
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, h.roots.size(), 64), [&](const tbb::blocked_range<size_t>& range) {
+        double y[shCount(kMaxShOrder)];
+        for (size_t r = range.begin(); r != range.end(); ++r) {
+            const Element& e = h.elements[r];
+            if (e.cluster == kNone) continue;
+            // The clusters below the first one with slots, then that one's slot.
+            const uint32_t slot = rootSlot[r];
+            std::array<Rgb, 2>& push = rootPush[r];
+            pushFromClusters(e.cluster, e.normal, push[0], push[1], -1, nullptr, nullptr, y,
+                             slot != kNone ? slotCluster[slot] : kNone);
+            if (slot != kNone) {
+                push[0] += slotPush[slot][0];
+                push[1] += slotPush[slot][1];
+            }
+        }
+    });
+}
+
+void Sweeps::pushToLeaves(bool unit, bool rootsFirst, const std::vector<std::array<Rgb, 2>>& rootPush) {
+    const size_t n = size_t(shCount(h.clusterOrder));
+    const bool stored = options.gather == GatherMode::StoredIncoming;
     if (!unit) closureAdded.assign(h.leaves.size(), 0.0);
     tbb::parallel_for(tbb::blocked_range<size_t>(0, h.leaves.size(), 64), [&](const tbb::blocked_range<size_t>& range) {
         double y[shCount(kMaxShOrder)];
@@ -200,9 +213,6 @@ void Sweeps::pushPull(bool unit) {
             }
         }
     });
-    if (unit) return;
-    pullElements();
-    pullClusters(false);
 }
 
 void Sweeps::pullElements() {

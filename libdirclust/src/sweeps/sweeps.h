@@ -49,6 +49,14 @@ struct Sweeps {
     /// Push to the leaves, their radiosity (or glossy intensity), and the pull
     /// (push_pull.cpp). With `unit` (closure), the leaves' form-factor sums only.
     void pushPull(bool unit);
+    /// StoredIncoming: each cluster's stored distribution added to its children's (pre-order).
+    void pushStoredDown();
+    /// Immediate push: per root element (root i is element i) the irradiance its clusters'
+    /// links give it, through the normal slots, level by level.
+    void pushToRoots(std::vector<std::array<Rgb, 2>>& rootPush);
+    /// Per leaf: what its ancestors gathered and what its clusters push, closure, and its
+    /// radiosity or glossy intensity (with `unit`, the form-factor sums only).
+    void pushToLeaves(bool unit, bool rootsFirst, const std::vector<std::array<Rgb, 2>>& rootPush);
     /// Irradiance pushed to a surface of normal `nrm` below `leafCluster` by the links of the
     /// clusters above it (immediate push); with gorder >= 0 also its incident D (glossy).
     void pushFromClusters(uint32_t leafCluster, const Vec3& nrm, Rgb& surface, Rgb& light, int gorder, double* gs,
