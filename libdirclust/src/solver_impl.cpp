@@ -101,7 +101,7 @@ void Impl::finishStats(const Convergence& convergence) {
     // kernel) plus 1/(2√N) when the visibility was partial. A link's power error ΔΦ lands
     // on its receiver of area A as ΔB = ρ ΔΦ / A; summing independent errors over links
     // gives Σ_f A_f ΔB_f² ≈ Σ_l ρ² ΔΦ_l² / A_l, which is compared with Σ_f A_f B_f² (the
-    // DESIGN 5 metric), plus the remaining iteration error. Coarser links (larger ε) have
+    // error metric of docs/format.md), plus the remaining iteration error. Coarser links (larger ε) have
     // larger spreads, so the estimate grows with ε.
     double errorSq = 0;
     const double samples = double(options.rays);

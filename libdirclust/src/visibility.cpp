@@ -30,7 +30,7 @@ void addFaces(const Object& object, const std::vector<Face>& faces, std::vector<
               std::vector<uint32_t>& indices, const Vec3& origin, double scale) {
     const uint32_t base = uint32_t(vertices.size() / 3);
     for (const Vec3& world : object.positions) {
-        // The same 2^-40 snapping as the solver's local frame (solver_impl.h).
+        // The same 2^-40 snapping as the solver's local frame (Hierarchy::toLocal).
         const Vec3 q = (world - origin) / scale;
         constexpr double grid = 1099511627776.0;
         const Vec3 p{std::nearbyint(q.x * grid) / grid, std::nearbyint(q.y * grid) / grid, std::nearbyint(q.z * grid) / grid};

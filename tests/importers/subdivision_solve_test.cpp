@@ -97,8 +97,9 @@ TEST(SubdivisionSolve, HierarchyMatchesTheFlatLimitMeshWithFewerElements) {
     //
     // Links from a coarse curved element estimate its form factor from one finest face at a
     // time, weighted by A/a: where the receiver comes close (the floor under the blob) that
-    // has a heavy tail, so such links are refined like close cluster links (refine.cpp,
-    // tooClose). Before, 1 random stream in 6 gave the floor 6% too much light.
+    // has a heavy tail, so such links are refined like close cluster links (the oracle's
+    // tooClose rule, refine/oracle.cpp). Before, 1 random stream in 6 gave the floor 6% too
+    // much light.
     //
     // Tolerance 1%, from what separates two correct solutions here:
     // - Monte Carlo noise: each link's transfer is a stratified 4-ray estimate, relative
