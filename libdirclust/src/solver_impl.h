@@ -21,9 +21,9 @@
 #include "links/evaluate.h"
 #include "links/link.h"
 #include "refine/pass.h"
+#include "rng.h"
 #include "sweeps/iteration.h"
 #include "sweeps/sweeps.h"
-#include "rng.h"
 
 namespace dirclust::detail {
 
