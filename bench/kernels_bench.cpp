@@ -7,9 +7,8 @@
 // Fixtures are built once, on first use, from examples/cubes/scene.json (5884 polygons);
 // DIRCLUST_BENCH_SCENE=path overrides the scene.
 //
-// The solver's internals are driven through detail::Impl (solver_impl.h). The set-up that
-// Solver::solve performs before its sweeps is replicated in one function, buildImpl(), the
-// one place to adapt when that sequence changes.
+// The solver's internals are driven through detail::Impl (solver_impl.h); buildImpl() runs
+// the solver's own build and refinement schedule.
 #include <benchmark/benchmark.h>
 #include <embree3/rtcore.h>
 #include <tbb/global_control.h>
@@ -29,6 +28,7 @@
 #include "dirclust/sh.h"
 #include "dirclust/solver.h"
 #include "dirclust/visibility.h"
+#include "refine/schedule.h"
 #include "solver_impl.h"
 
 namespace {
@@ -74,28 +74,22 @@ SolverOptions sceneOptions(const Scene& scene, int shOrder) {
 
 /// Solver::solve up to a refined, swept state: Impl::build (frame, elements, clusters and
 /// their SH pools, emitted power, Embree, closure probes, cluster intensities), then with
-/// `refine` BF refinement from epsilonStartFactor·ε down to ε with four gather–push–pull
-/// sweeps per pass (no extrapolation, no convergence test, no settling criterion).
+/// `refine` the solver's refinement schedule (refine/schedule.h) with four gather–push–pull
+/// sweeps after every pass (no extrapolation, no convergence test).
 std::unique_ptr<Impl> buildImpl(const Scene& scene, const SolverOptions& options, bool refine) {
     auto impl = std::make_unique<Impl>(scene, options);
     Impl& d = *impl;
-    d.start = 0;  // refinePass checks elapsed() only against a deadline, and none is given
+    d.start = 0;  // the schedule checks elapsed() only against a deadline, and none is given
     d.build();
     if (!refine) return impl;
-    d.initialLinks();
-    double eps = options.epsilon * std::max(1.0, options.epsilonStartFactor);
-    for (;;) {
-        const bool refined = d.refinePass(eps, 0);
-        d.collectLeaves();
-        d.sortLinks();
-        d.computeClosure();
+    d.refinement.initialLinks(d.links);
+    runRefinementSchedule(d, 0, [&](const SchedulePass&) {
         for (int sweep = 0; sweep < 4; ++sweep) {
-            d.gather(false);
-            d.pushPull(false);
+            d.sweeps.gather(false);
+            d.sweeps.pushPull(false);
         }
-        if ((eps <= options.epsilon && !refined) || d.stats.memoryLimited) break;
-        eps = std::max(options.epsilon, eps * 0.5);
-    }
+        return true;
+    });
     return impl;
 }
 
@@ -150,16 +144,16 @@ BENCHMARK(BM_ShAddTangentSphere)->ArgName("order")->Arg(2)->Arg(4)->Arg(8)->Arg(
 
 // ---------------------------------------------------------------- cluster P(ω), I(ω)
 
-/// Impl::projectedArea and Impl::intensity on every cluster of the scene in turn, at random
-/// directions; items = evaluations.
+/// Hierarchy::projectedArea and Hierarchy::intensity on every cluster of the scene in turn,
+/// at random directions; items = evaluations.
 void BM_ClusterProjectedArea(benchmark::State& state) {
     Impl& d = builtImpl(int(state.range(0)));
     const std::vector<Vec3>& directions = randomDirections();
-    const uint32_t clusterCount = uint32_t(d.clusters.size());
+    const uint32_t clusterCount = uint32_t(d.h.clusters.size());
     uint32_t c = 0;
     size_t i = 0;
     for (auto _ : state) {
-        benchmark::DoNotOptimize(d.projectedArea(makeRef(NodeKind::Cluster, c), directions[i++ & 4095]));
+        benchmark::DoNotOptimize(d.h.projectedArea(makeRef(NodeKind::Cluster, c), directions[i++ & 4095]));
         if (++c == clusterCount) c = 0;
     }
     state.SetItemsProcessed(int64_t(state.iterations()));
@@ -171,11 +165,11 @@ void BM_ClusterIntensity(benchmark::State& state) {
     Impl& d = builtImpl(int(state.range(0)));
     const bool unit = state.range(1) != 0;
     const std::vector<Vec3>& directions = randomDirections();
-    const uint32_t clusterCount = uint32_t(d.clusters.size());
+    const uint32_t clusterCount = uint32_t(d.h.clusters.size());
     uint32_t c = 0;
     size_t i = 0;
     for (auto _ : state) {
-        benchmark::DoNotOptimize(d.intensity(makeRef(NodeKind::Cluster, c), directions[i++ & 4095], unit));
+        benchmark::DoNotOptimize(d.h.intensity(makeRef(NodeKind::Cluster, c), directions[i++ & 4095], unit));
         if (++c == clusterCount) c = 0;
     }
     state.SetItemsProcessed(int64_t(state.iterations()));
@@ -210,7 +204,7 @@ bool inClass(const Link& l, int k) {
     return false;
 }
 
-/// Impl::evaluateLink (form factor or kernel at jittered sample pairs, and their visibility
+/// LinkEvaluator::evaluate (form factor or kernel at jittered sample pairs, and their visibility
 /// rays) on links of the refined scene, one link per iteration; items = links. At most 20000
 /// links per class, spread evenly over the class.
 void BM_EvaluateLink(benchmark::State& state) {
@@ -231,7 +225,7 @@ void BM_EvaluateLink(benchmark::State& state) {
     for (auto _ : state) {
         Link link = pool[i];
         link.evaluated = Link::Evaluated::No;
-        d.evaluateLink(link);
+        d.evaluator().evaluate(link);
         benchmark::DoNotOptimize(link.transfer);
         if (++i == pool.size()) i = 0;
     }
@@ -251,7 +245,7 @@ BENCHMARK(BM_EvaluateLink)
 
 // ---------------------------------------------------------------- push–pull
 
-/// One Impl::pushPull sweep (push to the leaves, leaf radiosity, pull through elements and
+/// One Sweeps::pushPull sweep (push to the leaves, leaf radiosity, pull through elements and
 /// clusters) on the refined scene; items = leaf elements. `threads:0` = all hardware threads.
 /// Rates use wall-clock time here (the sweep is a TBB loop), CPU time everywhere else.
 void BM_PushPull(benchmark::State& state) {
@@ -260,12 +254,12 @@ void BM_PushPull(benchmark::State& state) {
     tbb::global_control limit(tbb::global_control::max_allowed_parallelism,
                               threads > 0 ? size_t(threads) : size_t(std::max(1u, std::thread::hardware_concurrency())));
     for (auto _ : state) {
-        d.pushPull(false);
+        d.sweeps.pushPull(false);
         benchmark::ClobberMemory();
     }
-    state.SetItemsProcessed(int64_t(state.iterations()) * int64_t(d.leaves.size()));
-    state.counters["leaves"] = double(d.leaves.size());
-    state.counters["elements"] = double(d.elements.size());
+    state.SetItemsProcessed(int64_t(state.iterations()) * int64_t(d.h.leaves.size()));
+    state.counters["leaves"] = double(d.h.leaves.size());
+    state.counters["elements"] = double(d.h.elements.size());
     state.counters["links"] = double(d.links.size());
 }
 BENCHMARK(BM_PushPull)->ArgName("threads")->Arg(1)->Arg(0)->UseRealTime()->Unit(benchmark::kMillisecond);
@@ -287,10 +281,10 @@ const RayFixture& rayFixture() {
     static const RayFixture fixture = [] {
         const Scene& scene = benchScene();
         RayFixture f;
-        // The solver's own normalised frame (Impl::chooseFrame).
+        // The solver's own normalised frame (Hierarchy::toLocal).
         const Impl& frame = builtImpl(2);
-        f.origin = frame.worldOrigin;
-        f.scale = frame.worldScale;
+        f.origin = frame.h.worldOrigin;
+        f.scale = frame.h.worldScale;
         for (const Object& o : scene.objects) {
             const uint32_t base = uint32_t(f.vertices.size() / 3);
             for (const Vec3& p : o.positions) {
@@ -328,7 +322,7 @@ const RayFixture& rayFixture() {
             Segment s;
             s.origin = a;
             s.direction = b - a;
-            // The solver's offsets (transfer.cpp): relative to the segment and the scene.
+            // The solver's offsets (links/evaluate.cpp): relative to the segment and the scene.
             const double len = length(s.direction);
             const double eps = std::min(1e-4, 1e-6 / std::max(len, 1e-300));
             s.tNear = float(eps);
@@ -471,7 +465,7 @@ BENCHMARK_TEMPLATE(BM_EmbreeOccluded, 8)->ArgNames({"robust", "high"})->ArgsProd
 BENCHMARK_TEMPLATE(BM_EmbreeOccluded, 16)->ArgNames({"robust", "high"})->ArgsProduct({{0, 1}, {0, 1}})->Unit(benchmark::kMillisecond);
 
 /// The solver's Visibility::occluded on the same segments, in calls of `batch` segments:
-/// evaluateLink passes rays × (1 or 4) segments per call (4 or 16 by default), and
+/// LinkEvaluator::evaluate passes rays × (1 or 4) segments per call (4 or 16 by default), and
 /// Visibility sends full groups of 16 through rtcOccluded16, the rest one by one.
 void BM_VisibilityOccluded(benchmark::State& state) {
     const RayFixture& f = rayFixture();

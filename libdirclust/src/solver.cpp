@@ -1,20 +1,17 @@
-// The solve driver: build, BF refinement with decreasing ε, gather–push–pull sweeps with
-// an ambient (dominant-mode) extrapolation, energy bookkeeping and the error estimate.
+// The solver's public interface: its options, the solve driver (build, the refinement
+// schedule with the sweeps after each pass, statistics) and the solution it hands out.
 #include "dirclust/solver.h"
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
-#include <map>
 
 #include <tbb/blocked_range.h>
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
 
 #include "dirclust/error.h"
-#include "dirclust/light.h"
+#include "refine/schedule.h"
 #include "solver_impl.h"
 
 namespace dirclust {
@@ -76,11 +73,6 @@ void SolverOptions::validate() const {
     if (maxLinks < 1 || maxLinks > 4'000'000'000ull) bad("max_links", std::to_string(maxLinks), "is outside 1..4000000000");
 }
 
-double Impl::elapsed() const {
-    using namespace std::chrono;
-    return duration<double>(steady_clock::now().time_since_epoch()).count() - start;
-}
-
 namespace {
 
 double now() {
@@ -88,87 +80,7 @@ double now() {
     return duration<double>(steady_clock::now().time_since_epoch()).count();
 }
 
-/// Probes whether a root element sees a closed environment: all of a set of stratified,
-/// cosine-distributed rays from points on it hit a surface.
-bool seesClosedEnvironment(const Impl& impl, const Element& e, int probes, uint64_t seed) {
-    Rng rng(seed);
-    auto uniform = [&] { return rng.uniform(); };
-    Vec3 t, b;
-    orthonormalBasis(e.normal, t, b);
-    const int side = std::max(1, int(std::sqrt(double(probes))));
-    // Probes go 16 at a time through occlusion queries (any hit ends a probe, and one escape
-    // settles the answer): cheaper than closest-hit rays one by one, with the same answers.
-    Segment batch[16];
-    uint8_t hit[16];
-    int filled = 0;
-    auto flush = [&] {
-        impl.visibility->occluded(batch, size_t(filled), hit);
-        for (int j = 0; j < filled; ++j)
-            if (!hit[j]) return false;
-        filled = 0;
-        return true;
-    };
-    for (int k = 0; k < probes; ++k) {
-        const double u1 = ((k % side) + uniform()) / side, u2 = (((k / side) % side) + uniform()) / side;
-        Vec3 p, nrm = e.normal, t1 = t, b1 = b;
-        if (e.fineBegin != kNone) {
-            // A coarse subdivision element lies inside its limit surface: probe from its
-            // finest faces, or every probe would hit the object's own surface.
-            const double v1 = uniform(), v2 = uniform(), v3 = uniform();
-            const SurfaceSample x = impl.sampleElement(uint32_t(&e - impl.elements.data()), v1, v2, v3);
-            p = x.point;
-            nrm = x.normal;
-            orthonormalBasis(nrm, t1, b1);
-        } else if (e.count == 4) {
-            const Vec3 a = e.corners[0] + (e.corners[1] - e.corners[0]) * uniform();
-            const Vec3 c = e.corners[3] + (e.corners[2] - e.corners[3]) * uniform();
-            p = a + (c - a) * uniform();
-        } else {
-            const double s = std::sqrt(uniform()), v = uniform();
-            p = e.corners[0] * (1 - s) + e.corners[1] * (s * (1 - v)) + e.corners[2] * (s * v);
-        }
-        const double r = std::sqrt(u1), phi = 2 * kPi * u2;
-        const Vec3 d = t1 * (r * std::cos(phi)) + b1 * (r * std::sin(phi)) + nrm * std::sqrt(std::max(0.0, 1 - u1));
-        const Vec3 origin = p + nrm * (1e-6 * impl.sceneDiagonal);
-        Segment& seg = batch[filled++];
-        seg.origin = origin;
-        seg.direction = d;
-        seg.tNear = 0;
-        seg.tFar = 1e30f;
-        if (filled == 16 && !flush()) return false;
-    }
-    return filled == 0 || flush();
-}
-
 }  // namespace
-
-void Impl::build() {
-    chooseFrame();
-    buildElements();
-    buildClusters();
-    lightPower.clear();
-    Rgb emitted;
-    for (uint32_t r : roots) emitted += elements[r].emitted * elements[r].area;
-    for (const Light& l : lights) {
-        const Rgb p = dirclust::lightPower(l);
-        lightPower.push_back(p.maxComponent());
-        emitted += p;
-    }
-    emittedTotal = emitted;
-    emittedPower = emitted.maxComponent();
-    visibility = std::make_unique<Visibility>(scene, worldOrigin, worldScale);
-    if (options.closureNormalisation) {
-        tbb::parallel_for(size_t(0), roots.size(), [&](size_t i) {
-            Element& e = elements[roots[i]];
-            // A coarse subdivision root stands for its finest faces, each of which would get
-            // its own probes as a flat face: it is closed only if all of them would be.
-            const int probes = options.closureProbes * (e.fineBegin != kNone ? int(std::min<uint32_t>(e.fineEnd - e.fineBegin, 16)) : 1);
-            e.closed = seesClosedEnvironment(*this, e, probes, options.seed * 7919 + i);
-        });
-    }
-    pullClusters(false);
-    buildNormalSlots();
-}
 
 Solver::Solver(const Scene& scene, const SolverOptions& options)
     : m_impl(std::make_unique<Impl>(scene, options)) {
@@ -200,237 +112,46 @@ void Solver::solve(const ProgressCallback& progress) {
     if (!report("build", 1)) return;
 
     const double refineDeadline = budget > 0 ? 0.6 * budget : 0;
-    d.initialLinks();
+    d.refinement.initialLinks(d.links);
     if (const size_t needed = d.bytesAfterSplit(d.links.size()); opt.maxMemoryBytes > 0 && needed > opt.maxMemoryBytes)
         throw Error("memory limit: the unrefined hierarchy of this scene needs about " + std::to_string(needed) +
                     " bytes, more than the " + std::to_string(opt.maxMemoryBytes) + " bytes the solver may use");
-    double eps = opt.epsilon * std::max(1.0, opt.epsilonStartFactor);
-    std::vector<Rgb> previous;
-    int iterations = 0;
-    double residual = 1, lambda = 0, iterationError = 1;
-    bool stopAll = false;
-    double refineTime = 0, solveTime = 0;
-
-    for (int pass = 0; !stopAll; ++pass) {
-        const double t0 = d.elapsed();
-        const size_t linksBefore = d.links.size();
-        const bool refined = d.refinePass(eps, refineDeadline);
-        // At the target ε each pass re-reads the refined solution; once a pass changes less
-        // than opt.refinementSettle of the links, the hierarchy has settled and this pass is
-        // the last (cubes: passes 7-10 added 0.6% of the links for 20% of the time).
-        const bool settled = eps <= opt.epsilon && pass > 0 &&
-                             double(d.links.size()) < double(linksBefore) * (1 + opt.refinementSettle);
-        if (d.stats.memoryLimited) d.stats.stopReason = "memory limit";
-        const bool finalPass = (eps <= opt.epsilon && (!refined || settled)) || d.stats.budgetExhausted || d.stats.memoryLimited;
-        d.collectLeaves();
-        d.sortLinks(finalPass);  // after the last pass, the refinement's buffers go before the sweeps' arrays come
-        d.computeClosure();
-        d.stats.refinementPasses = pass + 1;
-        refineTime += d.elapsed() - t0;
+    Convergence convergence;
+    double solveTime = 0;
+    const double refineTime = runRefinementSchedule(d, refineDeadline, [&](const SchedulePass& pass) {
         // Sweeps: a few per intermediate pass (enough to inform the next refinement), to
         // convergence on the final one.
         const double t1 = d.elapsed();
-        const int sweeps = finalPass ? opt.maxIterations : 4;
-        std::vector<double> prevChange(3, 0.0), prevLambda(3, 0.0);
-        int stableCount = 0, cooldown = 0;
-        bool extrapolated = false;
-        double changeBeforeExtrapolation = 0;
-        std::vector<Rgb> jacobiIterate;
-        std::vector<double> previousGlossy, jacobiGlossy;
-        for (int sweep = 0; sweep < sweeps; ++sweep) {
-            previous.resize(d.leaves.size());
-            for (size_t k = 0; k < d.leaves.size(); ++k) previous[k] = d.elements[d.leaves[k]].radiosity;
-            previousGlossy = d.glossyOut;
-            d.gather(false);
-            d.pushPull(false);
-            ++iterations;
-            std::array<double, 3> change{0, 0, 0}, total{0, 0, 0};
-            for (size_t k = 0; k < d.leaves.size(); ++k) {
-                const Element& e = d.elements[d.leaves[k]];
-                for (int ch = 0; ch < 3; ++ch) {
-                    change[size_t(ch)] += std::abs(e.radiosity[ch] - previous[k][ch]) * e.area;
-                    total[size_t(ch)] += std::abs(e.radiosity[ch]) * e.area;
-                }
-            }
-            const double totalAll = total[0] + total[1] + total[2];
-            const double changeAll = change[0] + change[1] + change[2];
-            residual = totalAll > 0 ? changeAll / totalAll : 0;
-            if (extrapolated) {
-                extrapolated = false;
-                // The sweep after an extrapolation checks it: if it did not shrink the
-                // change, the dominant-mode assumption was wrong here; return to the plain
-                // iterate and leave extrapolation off for a while.
-                if (changeAll > changeBeforeExtrapolation) {
-                    for (size_t k = 0; k < d.leaves.size(); ++k) d.elements[d.leaves[k]].radiosity = jacobiIterate[k];
-                    d.glossyOut = jacobiGlossy;
-                    d.pullElements();
-                    d.pullClusters(false);
-                    cooldown = 8;
-                    stableCount = 0;
-                    std::fill(prevChange.begin(), prevChange.end(), 0.0);
-                    residual = 1;
-                    continue;
-                }
-            }
-            // Ambient extrapolation: once successive changes shrink at a steady ratio λ (the
-            // dominant eigenvalue of the transfer operator), the remaining change is
-            // λ/(1−λ) times the last one; add it (per channel).
-            std::array<double, 3> lam{0, 0, 0};
-            bool stable = sweep > 0;
-            for (int ch = 0; ch < 3; ++ch) {
-                lam[size_t(ch)] = prevChange[size_t(ch)] > 0 ? change[size_t(ch)] / prevChange[size_t(ch)] : 0;
-                if (change[size_t(ch)] > 1e-14 * std::max(total[size_t(ch)], 1e-300))
-                    stable = stable && lam[size_t(ch)] > 0 && lam[size_t(ch)] < 0.9999 &&
-                             std::abs(lam[size_t(ch)] - prevLambda[size_t(ch)]) < 0.01 * lam[size_t(ch)];
-            }
-            lambda = std::max({lam[0], lam[1], lam[2]});
-            stableCount = stable ? stableCount + 1 : 0;
-            iterationError = residual * (lambda > 0 && lambda < 1 ? lambda / (1 - lambda) : 1.0);
-            for (int ch = 0; ch < 3; ++ch) {
-                prevLambda[size_t(ch)] = lam[size_t(ch)];
-                prevChange[size_t(ch)] = change[size_t(ch)];
-            }
-            const double frac = finalPass ? std::min(1.0, std::log(std::max(iterationError, 1e-300)) / std::log(opt.tolerance)) : 0.0;
-            if (!report(finalPass ? "solve" : "refine", finalPass ? frac : std::min(0.99, opt.epsilon / eps))) {
-                stopAll = true;
-                break;
-            }
-            if (iterationError < opt.tolerance && sweep > 0) {
-                d.stats.converged = finalPass;
-                break;
-            }
-            if (budget > 0 && d.elapsed() > budget) {
-                d.stats.budgetExhausted = true;
-                stopAll = true;
-                break;
-            }
-            if (cooldown > 0) {
-                --cooldown;
-            } else if (stableCount >= 1 && lambda > 0.3) {
-                jacobiIterate.resize(d.leaves.size());
-                for (size_t k = 0; k < d.leaves.size(); ++k) {
-                    Element& e = d.elements[d.leaves[k]];
-                    jacobiIterate[k] = e.radiosity;
-                    for (int ch = 0; ch < 3; ++ch) {
-                        const double l = lam[size_t(ch)];
-                        if (!(l > 0 && l < 0.9999)) continue;
-                        const double delta = e.radiosity[ch] - previous[k][ch];
-                        e.radiosity[ch] = std::max(e.emitted[ch], e.radiosity[ch] + l / (1 - l) * delta);
-                    }
-                }
-                // Glossy leaves: extrapolate their outgoing distributions the same way.
-                jacobiGlossy = d.glossyOut;
-                for (uint32_t li : d.leaves) {
-                    const Element& e = d.elements[li];
-                    if (e.glossy < 0) continue;
-                    const size_t slot = size_t(e.glossy), n = size_t(shCount(d.glossyOrder[slot]));
-                    for (int ch = 0; ch < 3; ++ch) {
-                        const double l = lam[size_t(ch)];
-                        if (!(l > 0 && l < 0.9999)) continue;
-                        for (size_t i = 0; i < n; ++i) {
-                            const size_t j = d.glossyOffset[slot] + size_t(ch) * n + i;
-                            d.glossyOut[j] += l / (1 - l) * (d.glossyOut[j] - previousGlossy[j]);
-                        }
-                    }
-                }
-                d.pullElements();
-                d.pullClusters(false);  // clusters radiate the extrapolated solution
-                extrapolated = true;
-                changeBeforeExtrapolation = changeAll;
-                stableCount = 0;
-            }
-        }
+        SweepControl control;
+        control.maxSweeps = pass.last ? opt.maxIterations : 4;
+        control.tolerance = opt.tolerance;
+        control.progress = [&](double iterationError) {
+            const double frac = pass.last ? std::min(1.0, std::log(std::max(iterationError, 1e-300)) / std::log(opt.tolerance)) : 0.0;
+            return report(pass.last ? "solve" : "refine", pass.last ? frac : std::min(0.99, opt.epsilon / pass.epsilon));
+        };
+        control.outOfTime = [&] { return budget > 0 && d.elapsed() > budget; };
+        const SweepEnd end = runSweeps(d.sweeps, control, convergence);
+        if (end == SweepEnd::Converged) d.stats.converged = pass.last;
+        if (end == SweepEnd::OutOfTime) d.stats.budgetExhausted = true;
         solveTime += d.elapsed() - t1;
-        if (finalPass) break;
-        eps = std::max(opt.epsilon, eps * 0.5);
-    }
+        return end != SweepEnd::Cancelled && end != SweepEnd::OutOfTime;
+    });
     if (d.stats.budgetExhausted && d.stats.stopReason.empty()) d.stats.stopReason = "time budget";
     if (d.stats.stopReason.empty()) d.stats.stopReason = d.stats.converged ? "converged" : "iteration limit";
+    d.stats.timeRefine = refineTime;
+    d.stats.timeSolve = solveTime;
 
-    // --- statistics, energy, error estimate
-    SolverStats& s = d.stats;
-    s.iterations = iterations;
-    s.residual = residual;
-    s.timeRefine = refineTime;
-    s.timeSolve = solveTime;
-    s.clusters = d.clusters.size();
-    s.elements = d.elements.size();
-    s.leafElements = d.leaves.size();
-    s.rays = d.visibility->raysCast();
-    Rgb received, absorbed, outgoing;
-    for (uint32_t li : d.leaves) {
-        const Element& e = d.elements[li];
-        received += e.irradiance * e.area;
-        // A glossy element's albedo depends on the incidence: its absorbed power is what it
-        // received minus what it reflected.
-        if (e.glossy >= 0) absorbed += (e.irradiance - (e.radiosity - e.emitted)) * e.area;
-        else absorbed += (Rgb(1.0) - e.rho) * e.irradiance * e.area;
-        outgoing += e.radiosity * e.area;
-    }
-    Rgb lightOut;
-    for (const Light& l : d.lights) lightOut += lightPower(l);
-    outgoing += lightOut;
-    // Powers were computed in the normalised frame: areas scale by worldScale².
-    const double powerScale = d.worldScale * d.worldScale;
-    s.emitted = d.emittedTotal.sum() * powerScale;
-    s.absorbed = absorbed.sum() * powerScale;
-    s.escaped = (outgoing - received).sum() * powerScale;
-    s.received = received.sum() * powerScale;
-    double closureAdded = 0;
-    for (const double a : d.closureAdded) closureAdded += a;
-    s.closurePower = closureAdded * powerScale;
-    s.balanceRel = s.emitted > 0 ? std::abs(s.emitted - s.absorbed - s.escaped) / s.emitted : 0;
-    // Error estimate (the solver's own, without a reference). Each link's transfer is a
-    // stratified estimate over its sample pairs: its relative error is taken as the spread
-    // of the kernel over the pairs times N^-3/4 (jittered stratified sampling of a smooth
-    // kernel) plus 1/(2√N) when the visibility was partial. A link's power error ΔΦ lands
-    // on its receiver of area A as ΔB = ρ ΔΦ / A; summing independent errors over links
-    // gives Σ_f A_f ΔB_f² ≈ Σ_l ρ² ΔΦ_l² / A_l, which is compared with Σ_f A_f B_f² (the
-    // DESIGN 5 metric), plus the remaining iteration error. Coarser links (larger ε) have
-    // larger spreads, so the estimate grows with ε.
-    double errorSq = 0;
-    const double samples = double(opt.rays);
-    for (const Link& l : d.links) {
-        if (l.source == l.receiver) continue;
-        const Vec3 w{l.direction[0], l.direction[1], l.direction[2]};
-        double power;
-        if (l.kind == LinkKind::Exact)
-            power = d.elements[refIndex(l.source)].radiosity.maxComponent() * l.transfer * d.elements[refIndex(l.receiver)].area;
-        else
-            power = d.intensity(l.source, w, false).maxComponent() * l.transfer * d.projectedArea(l.receiver, -w);
-        const double n = samples * (l.boosted ? 4 : 1);
-        const double rel = l.spread * std::pow(n, -0.75) + (d.raysPartlyBlocked(l) ? 0.5 / std::sqrt(n) : 0.0);
-        const double area = d.areaOf(l.receiver);
-        if (area > 0) errorSq += std::pow(d.rhoMax(l.receiver) * rel * power, 2) / area;
-    }
-    double solutionSq = 0;
-    for (uint32_t li : d.leaves) solutionSq += d.elements[li].area * std::pow(d.elements[li].radiosity.maxComponent(), 2);
-    s.errorEstimate = (solutionSq > 0 ? std::sqrt(errorSq / solutionSq) : 0) + iterationError;
-    const size_t n = size_t(shCount(d.clusterOrder));
-    s.bytesShClusters = (d.clusterProjectedArea.capacity() + d.clusterIntensity.capacity() + d.clusterStored.capacity() +
-                         d.clusterStoredLight.capacity()) * sizeof(double);
-    (void)n;
-    s.bytesShElements = (d.glossyIncident.capacity() + d.glossyIncidentLight.capacity() + d.glossyOut.capacity()) * sizeof(double);
-    s.bytesSh = s.bytesShClusters + s.bytesShElements;
-    s.bytesTransmittance = 0;
-    s.bytesSolver = d.elements.capacity() * sizeof(Element) + d.clusters.capacity() * sizeof(Cluster) +
-                    d.links.capacity() * sizeof(Link) + d.impulse.capacity() * sizeof(std::array<double, 3>) +
-                    d.pushDirection.capacity() * sizeof(std::array<float, 4>) +
-                    (d.linkBegin.capacity() + d.receivers.capacity() + d.clusterLinkBegin.capacity() +
-                     d.leaves.capacity() + d.roots.capacity() + d.rootOrder.capacity()) * sizeof(uint32_t) +
-                    (d.rootAreaPrefix.capacity() + d.rootPowerPrefix.capacity() + d.clusterImax.capacity() +
-                     d.closureAdded.capacity()) * sizeof(double) +
-                    d.rootAxisArea.bytes() + d.rootAxisPower.bytes() + d.slotBytes() + d.fineSurfaceBytes + s.bytesSh;
+    d.finishStats(convergence);
     report("solve", 1);
 }
 
 Solution Solver::solution() const {
     const Impl& d = *m_impl;
     Solution out;
-    std::vector<uint32_t> order = d.leaves;
+    std::vector<uint32_t> order = d.h.leaves;
     std::sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) {
-        const Element& ea = d.elements[a];
-        const Element& eb = d.elements[b];
+        const Element& ea = d.h.elements[a];
+        const Element& eb = d.h.elements[b];
         if (ea.object != eb.object) return ea.object < eb.object;
         if (ea.face != eb.face) return ea.face < eb.face;
         if (ea.back != eb.back) return eb.back;
@@ -454,15 +175,15 @@ Solution Solver::solution() const {
         double y[4];
         for (size_t i = range.begin(); i != range.end(); ++i) {
             const uint32_t li = order[i];
-            const Element& e = d.elements[li];
+            const Element& e = d.h.elements[li];
             SolutionElement& se = out.elements[i];
             se.object = e.object;
             se.face = e.face;
             se.count = e.count;
-            for (int k = 0; k < 4; ++k) se.corners[size_t(k)] = d.toWorld(e.corners[size_t(k)]);
+            for (int k = 0; k < 4; ++k) se.corners[size_t(k)] = d.h.toWorld(e.corners[size_t(k)]);
             se.param = e.param;
             se.normal = e.normal;
-            se.area = e.area * d.worldScale * d.worldScale;
+            se.area = e.area * d.h.worldScale * d.h.worldScale;
             se.radiosity = e.radiosity;
             se.irradiance = e.irradiance;
             // L1 SH of the incident radiance. The solver's irradiance is known in total, not
@@ -476,44 +197,44 @@ Solution Solver::solution() const {
                 for (int j = 0; j < 4; ++j) sh[size_t(j)] += perp * y[j];
             };
             uint32_t root = li;
-            for (uint32_t a = li; a != kNone; a = d.elements[a].parent) {
+            for (uint32_t a = li; a != kNone; a = d.h.elements[a].parent) {
                 root = a;
                 const NodeRef ref = makeRef(NodeKind::Element, a);
-                auto it = std::lower_bound(d.receivers.begin(), d.receivers.end(), ref);
-                if (it == d.receivers.end() || *it != ref) continue;
-                const size_t row = size_t(it - d.receivers.begin());
-                for (uint32_t k = d.linkBegin[row]; k < d.linkBegin[row + 1]; ++k) {
+                auto it = std::lower_bound(d.sweeps.receivers.begin(), d.sweeps.receivers.end(), ref);
+                if (it == d.sweeps.receivers.end() || *it != ref) continue;
+                const size_t row = size_t(it - d.sweeps.receivers.begin());
+                for (uint32_t k = d.sweeps.linkBegin[row]; k < d.sweeps.linkBegin[row + 1]; ++k) {
                     const Link& l = d.links[k];
                     const Vec3 w{l.direction[0], l.direction[1], l.direction[2]};
                     const double c = std::max(0.05, -dot(e.normal, w));
-                    Rgb irr = l.kind == LinkKind::Exact ? d.elements[refIndex(l.source)].radiosity * double(l.transfer)
-                                                        : d.intensity(l.source, w, false) * double(l.transfer) * std::max(0.0, -dot(e.normal, w));
+                    Rgb irr = l.kind == LinkKind::Exact ? d.h.elements[refIndex(l.source)].radiosity * double(l.transfer)
+                                                        : d.h.intensity(l.source, w, false) * double(l.transfer) * std::max(0.0, -dot(e.normal, w));
                     addImpulse(irr / c, -w);
                 }
             }
-            const uint32_t lc = d.elements[root].cluster;
+            const uint32_t lc = d.h.elements[root].cluster;
             if (d.options.gather == GatherMode::ImmediatePush)
-                for (uint32_t c = lc; c != kNone; c = d.clusters[c].parent)
-                    for (uint32_t k = d.clusterLinkBegin[c]; k < d.clusterLinkBegin[c + 1]; ++k) {
+                for (uint32_t c = lc; c != kNone; c = d.h.clusters[c].parent)
+                    for (uint32_t k = d.sweeps.clusterLinkBegin[c]; k < d.sweeps.clusterLinkBegin[c + 1]; ++k) {
                         const Link& l = d.links[k];
                         const Vec3 w{l.direction[0], l.direction[1], l.direction[2]};
                         if (-dot(e.normal, w) <= 0) continue;
-                        addImpulse(Rgb(d.impulse[k][0], d.impulse[k][1], d.impulse[k][2]), -w);
+                        addImpulse(Rgb(d.sweeps.impulse[k][0], d.sweeps.impulse[k][1], d.sweeps.impulse[k][2]), -w);
                     }
         }
     });
     for (size_t i = 0; i < order.size(); ++i) {
-        const Element& e = d.elements[order[i]];
+        const Element& e = d.h.elements[order[i]];
         SolutionElement& se = out.elements[i];
         if (e.glossy >= 0) {
-            const size_t slot = size_t(e.glossy), n = size_t(shCount(d.glossyOrder[slot]));
+            const size_t slot = size_t(e.glossy), n = size_t(shCount(d.h.glossyOrder[slot]));
             GlossyIntensity g;
-            g.order = d.glossyOrder[slot];
+            g.order = d.h.glossyOrder[slot];
             g.coefficients.resize(n);
             // Intensities scale with area: back to world units.
-            const double k = d.worldScale * d.worldScale;
+            const double k = d.h.worldScale * d.h.worldScale;
             for (size_t j = 0; j < n; ++j)
-                for (int ch = 0; ch < 3; ++ch) g.coefficients[j][ch] = d.glossyOut[d.glossyOffset[slot] + size_t(ch) * n + j] * k;
+                for (int ch = 0; ch < 3; ++ch) g.coefficients[j][ch] = d.h.glossyOut[d.h.glossyOffset[slot] + size_t(ch) * n + j] * k;
             se.glossy = int32_t(out.glossy.size());
             out.glossy.push_back(std::move(g));
         }
