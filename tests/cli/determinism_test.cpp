@@ -88,8 +88,9 @@ void expectSameOutputs(const fs::path& scene, const std::vector<std::string>& fl
     }
 }
 
-// 811 objects: exporting 1622 lightmap files takes about 20 s here, so this one compares
-// faces.csv only; the Cornell box below compares lightmaps and the render too.
+// 811 objects: gathering their million lightmap texels takes about 15 s a run here, so
+// this one compares faces.csv only; the Cornell box below compares the atlas pages and the
+// render too (the atlas's own determinism with many objects: Atlas.PagesAreByteIdentical...).
 TEST(Determinism, CubesFacesAreByteIdenticalAcrossThreadsAndRuns) {
     expectSameOutputs(kExamples / "cubes" / "scene.json", {"--epsilon", "1e-2", "--no-exports"}, false,
                       {{"threads 1", {"--threads", "1"}},
