@@ -125,6 +125,51 @@ TEST(Atlas, RectanglesAreDisjointInsideTheirPagesAndTheLayoutIsDeterministic) {
     EXPECT_TRUE(sameLayout(layout, io::layoutAtlas(scene, explicitDensity)));
 }
 
+// Padding: two charts are `padding` texels apart, each keeping half as its own border,
+// so texels sampled by different objects are at least padding + 1 apart (Chebyshev
+// distance), and a bilinear lookup inside one chart never reads another object's texel.
+TEST(Atlas, TexelsOfDifferentObjectsKeepThePaddingBetweenThem) {
+    const Scene scene = manyBoxes(60);
+    io::LightmapOptions options;
+    options.atlasSize = 256;
+    options.targetTexels = 60000;
+    for (int padding : {2, 4}) {
+        options.padding = padding;
+        const io::AtlasLayout layout = io::layoutAtlas(scene, options);
+        std::vector<std::vector<int>> owner(layout.pages.size());
+        for (size_t p = 0; p < layout.pages.size(); ++p)
+            owner[p].assign(size_t(layout.pages[p].width) * size_t(layout.pages[p].height), -1);
+        for (uint32_t o = 0; o < scene.objects.size(); ++o) {
+            const io::AtlasEntry& e = layout.objects[o];
+            const io::LightmapTexels t = io::lightmapTexels(scene, o, e.uvs);
+            for (int y = 0; y < t.height; ++y)
+                for (int x = 0; x < t.width; ++x)
+                    if (t.face[size_t(y) * size_t(t.width) + size_t(x)] != io::LightmapTexels::kNoFace)
+                        owner[size_t(e.page)][size_t(e.y + y) * size_t(layout.pages[size_t(e.page)].width) +
+                                              size_t(e.x + x)] = int(o);
+        }
+        size_t checked = 0;
+        for (size_t p = 0; p < layout.pages.size(); ++p) {
+            const int W = layout.pages[p].width, H = layout.pages[p].height;
+            for (int y = 0; y < H; ++y)
+                for (int x = 0; x < W; ++x) {
+                    const int a = owner[p][size_t(y) * size_t(W) + size_t(x)];
+                    if (a < 0) continue;
+                    ++checked;
+                    for (int dy = -padding; dy <= padding; ++dy)
+                        for (int dx = -padding; dx <= padding; ++dx) {
+                            const int xx = x + dx, yy = y + dy;
+                            if (xx < 0 || yy < 0 || xx >= W || yy >= H) continue;
+                            const int b = owner[p][size_t(yy) * size_t(W) + size_t(xx)];
+                            ASSERT_TRUE(b < 0 || b == a) << "padding " << padding << ": objects " << a << " and " << b
+                                                         << " at (" << x << "," << y << ") and (" << xx << "," << yy << ")";
+                        }
+                }
+        }
+        EXPECT_GT(checked, 50000u);
+    }
+}
+
 // The automatic density gives every unit of area s² texels with s = sqrt(target / area), so
 // the texels with a sample point are at least the target (a chart's texels cover it) and at
 // most Σ over charts of (w·s + 2)(h·s + 2) (each rectangular chart w × h touches at most
