@@ -62,53 +62,6 @@ bool renderPov(const std::string& pov, const std::string& tag, int w, int h, con
     return true;
 }
 
-// DESIGN 5: scene.pov rendered by POV-Ray against renderSolution, relative RMS over pixels
-// that show no emitter and lie more than two pixels from one. This checks the camera, the
-// handedness conversion (left and right walls differ), winding and colours end to end.
-TEST(Pov, BakedSceneMatchesRenderSolution) {
-    if (!havePovray()) GTEST_SKIP() << "povray is not installed; skipping the POV-Ray cross-check";
-    const test::RoomScene room = test::makeRoom();
-    const int w = 64, h = 64;
-    io::PovOptions options;
-    options.width = w;
-    options.height = h;
-    std::vector<float> pov;
-    std::string log;
-    ASSERT_TRUE(renderPov(io::povBakedScene(room.scene, room.solution, options), "baked", w, h,
-                          "+A0.0 +AM1 +R6", pov, log)) << log;
-    RenderOptions ro;
-    ro.samplesPerAxis = 8;  // both sides supersample enough that edge pixels agree
-    const Image ours = renderSolution(room.scene, room.solution, *room.scene.camera, w, h, ro);
-    double sq = 0, norm = 0;
-    int used = 0;
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            bool nearEmitter = false;
-            for (int dy = -2; dy <= 2; ++dy)
-                for (int dx = -2; dx <= 2; ++dx) {
-                    const int xx = x + dx, yy = y + dy;
-                    if (xx >= 0 && yy >= 0 && xx < w && yy < h && ours.emitterMask[size_t(yy * w + xx)])
-                        nearEmitter = true;
-                }
-            if (nearEmitter) continue;
-            ++used;
-            for (int c = 0; c < 3; ++c) {
-                const size_t i = size_t(y * w + x) * 3 + size_t(c);
-                sq += double(pov[i] - ours.rgb[i]) * (pov[i] - ours.rgb[i]);
-                norm += double(ours.rgb[i]) * ours.rgb[i];
-            }
-        }
-    ASSERT_GT(used, w * h / 2);
-    const double rms = std::sqrt(sq / norm);
-    EXPECT_LT(rms, 0.02) << "relative RMS over " << used << " pixels";
-    RecordProperty("relative_rms", std::to_string(rms));
-    std::printf("scene.pov vs renderSolution: relative RMS %.4f over %d pixels\n", rms, used);
-    // Mirroring would swap the red (left) and green (right) walls.
-    const size_t left = size_t(h / 2 * w + 2) * 3, right = size_t(h / 2 * w + w - 3) * 3;
-    EXPECT_GT(pov[left], pov[left + 1]);
-    EXPECT_GT(pov[right + 1], pov[right]);
-}
-
 // Relative RMS of `a` against `b` over pixels more than two pixels from an emitter of
 // `mask` (DESIGN 5's image comparison); `used` receives the pixel count.
 double rmsAwayFromEmitters(const std::vector<float>& a, const Image& b, int w, int h, int& used) {
@@ -131,6 +84,35 @@ double rmsAwayFromEmitters(const std::vector<float>& a, const Image& b, int w, i
             }
         }
     return std::sqrt(sq / norm);
+}
+
+// DESIGN 5: scene.pov rendered by POV-Ray against renderSolution, relative RMS over pixels
+// that show no emitter and lie more than two pixels from one. This checks the camera, the
+// handedness conversion (left and right walls differ), winding and colours end to end.
+TEST(Pov, BakedSceneMatchesRenderSolution) {
+    if (!havePovray()) GTEST_SKIP() << "povray is not installed; skipping the POV-Ray cross-check";
+    const test::RoomScene room = test::makeRoom();
+    const int w = 64, h = 64;
+    io::PovOptions options;
+    options.width = w;
+    options.height = h;
+    std::vector<float> pov;
+    std::string log;
+    ASSERT_TRUE(renderPov(io::povBakedScene(room.scene, room.solution, options), "baked", w, h,
+                          "+A0.0 +AM1 +R6", pov, log)) << log;
+    RenderOptions ro;
+    ro.samplesPerAxis = 8;  // both sides supersample enough that edge pixels agree
+    const Image ours = renderSolution(room.scene, room.solution, *room.scene.camera, w, h, ro);
+    int used = 0;
+    const double rms = rmsAwayFromEmitters(pov, ours, w, h, used);
+    ASSERT_GT(used, w * h / 2);
+    EXPECT_LT(rms, 0.02) << "relative RMS over " << used << " pixels";
+    RecordProperty("relative_rms", std::to_string(rms));
+    std::printf("scene.pov vs renderSolution: relative RMS %.4f over %d pixels\n", rms, used);
+    // Mirroring would swap the red (left) and green (right) walls.
+    const size_t left = size_t(h / 2 * w + 2) * 3, right = size_t(h / 2 * w + w - 3) * 3;
+    EXPECT_GT(pov[left], pov[left + 1]);
+    EXPECT_GT(pov[right + 1], pov[right]);
 }
 
 // scene.pov textured with the atlas pages (uv_mapping image_map, bilinear) renders like

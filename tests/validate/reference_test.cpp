@@ -750,15 +750,8 @@ TEST(Reference, LightmapsRejectBadOptions) {
                  Cancelled);
 }
 
-// `dirclust reference SOLVE_DIR --lightmaps` end to end: on a solve of the parallel squares,
-// byte-identical when run twice, and compared by `dirclust compare` with two references.
-TEST(Reference, LightmapCommandLine) {
-    namespace fs = std::filesystem;
-    const fs::path dir =
-        fs::temp_directory_path() / ("dirclust_reference_lightmaps_" + std::to_string(::getpid()));
-    fs::remove_all(dir);
-    fs::create_directories(dir / "empty");
-    std::ofstream(dir / "scene.json") << R"({
+// Two unit squares facing each other at distance 1, the lower one emitting B = 1.
+constexpr const char* kParallelSquaresScene = R"({
   "format": "dirclust-scene/1",
   "materials": {"lamp": {"reflectance": [0, 0, 0], "emission": [0.3183098861837907, 0.3183098861837907, 0.3183098861837907]},
                 "white": {"reflectance": [1, 1, 1]}},
@@ -767,6 +760,16 @@ TEST(Reference, LightmapCommandLine) {
     {"name": "receiver", "material": "white", "quad": [[0,0,1],[0,1,1],[1,1,1],[1,0,1]]}
   ]
 })";
+
+// `dirclust reference SOLVE_DIR --lightmaps` end to end: on a solve of the parallel squares,
+// byte-identical when run twice, and compared by `dirclust compare` with two references.
+TEST(Reference, LightmapCommandLine) {
+    namespace fs = std::filesystem;
+    const fs::path dir =
+        fs::temp_directory_path() / ("dirclust_reference_lightmaps_" + std::to_string(::getpid()));
+    fs::remove_all(dir);
+    fs::create_directories(dir / "empty");
+    std::ofstream(dir / "scene.json") << kParallelSquaresScene;
     const std::string solve = (dir / "solve").string();
     const CommandResult solved =
         runCommand("-q solve " + (dir / "scene.json").string() + " --out " + solve +
@@ -878,15 +881,7 @@ TEST(Reference, LightmapsOfAnAtlasAreComparedObjectByObject) {
     const fs::path dir = fs::temp_directory_path() / ("dirclust_reference_atlas_" + std::to_string(::getpid()));
     fs::remove_all(dir);
     fs::create_directories(dir);
-    std::ofstream(dir / "scene.json") << R"({
-  "format": "dirclust-scene/1",
-  "materials": {"lamp": {"reflectance": [0, 0, 0], "emission": [0.3183098861837907, 0.3183098861837907, 0.3183098861837907]},
-                "white": {"reflectance": [1, 1, 1]}},
-  "objects": [
-    {"name": "emitter", "material": "lamp", "quad": [[0,0,0],[1,0,0],[1,1,0],[0,1,0]]},
-    {"name": "receiver", "material": "white", "quad": [[0,0,1],[0,1,1],[1,1,1],[1,0,1]]}
-  ]
-})";
+    std::ofstream(dir / "scene.json") << kParallelSquaresScene;
     const std::string solve = (dir / "solve").string();
     const CommandResult solved = runCommand("-q solve " + (dir / "scene.json").string() + " --out " + solve +
                                             " --texel-density 20 --previews none");
