@@ -140,13 +140,10 @@ Regions makeRegions(const Object& obj) {
         }
     }
     const std::vector<uint32_t> welded = weldPositions(obj.positions);
-    Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
+    Bounds3 box;
     for (const Vec3& p : obj.positions)
-        if (isFinite(p)) {
-            lo = vmin(lo, p);
-            hi = vmax(hi, p);
-        }
-    const double extent = hi.x >= lo.x ? std::max(length(hi - lo), 1e-300) : 1.0;
+        if (isFinite(p)) box.extend(p);
+    const double extent = box.empty() ? 1.0 : std::max(box.diagonal(), 1e-300);
 
     // Faces sharing a welded edge (every pair of the faces on an edge, as makeCharts joins
     // them; non-manifold edges join all their faces). Edge uses are bucketed by their lower

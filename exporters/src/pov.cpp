@@ -63,19 +63,11 @@ std::string povString(const std::string& s) {
     return r;
 }
 
+// The scene's box, a point at the origin for an empty scene.
 void sceneBounds(const Scene& scene, Vec3& lo, Vec3& hi) {
-    lo = {1e300, 1e300, 1e300};
-    hi = {-1e300, -1e300, -1e300};
-    for (const Object& o : scene.objects)
-        for (const Vec3& p : o.positions) {
-            lo = vmin(lo, p);
-            hi = vmax(hi, p);
-        }
-    for (const Light& l : scene.lights) {
-        lo = vmin(lo, l.position);
-        hi = vmax(hi, l.position);
-    }
-    if (lo.x > hi.x) lo = hi = {0, 0, 0};
+    const Bounds3 b = dirclust::sceneBounds(scene);
+    lo = b.empty() ? Vec3{} : b.lo;
+    hi = b.empty() ? Vec3{} : b.hi;
 }
 
 void writeCamera(PovWriter& w, const Scene& scene, const PovOptions& options) {

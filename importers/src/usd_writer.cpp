@@ -121,9 +121,9 @@ Polygons polygonsOf(const std::vector<Face>& faces, bool withUvs,
 }
 
 void writePoints(std::ostringstream& out, const std::string& in, const std::vector<Vec3>& points) {
-    Vec3 lo{HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi{-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
-    for (const Vec3& p : points) lo = vmin(lo, p), hi = vmax(hi, p);
-    if (!points.empty()) out << in << "float3[] extent = [" << tuple(lo) << ", " << tuple(hi) << "]\n";
+    Bounds3 box;
+    for (const Vec3& p : points) box.extend(p);
+    if (!points.empty()) out << in << "float3[] extent = [" << tuple(box.lo) << ", " << tuple(box.hi) << "]\n";
     out << in << "point3f[] points = ";
     writeArray(out, in, points.size(), 4, [&](std::ostringstream& o, size_t i) { o << tuple(points[i]); });
     out << "\n";

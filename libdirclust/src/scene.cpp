@@ -25,6 +25,14 @@ static Vec3 faceAreaVector(const Object& object, const Face& face) {
     return a;
 }
 
+Bounds3 sceneBounds(const Scene& scene) {
+    Bounds3 b;
+    for (const Object& o : scene.objects)
+        for (const Vec3& p : o.positions) b.extend(p);
+    for (const Light& l : scene.lights) b.extend(l.position);
+    return b;
+}
+
 double faceArea(const Object& object, const Face& face) {
     return length(faceAreaVector(object, face));
 }

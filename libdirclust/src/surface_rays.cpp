@@ -27,15 +27,12 @@ void frontSideOnly(const RTCFilterFunctionNArguments* args) {
 }  // namespace
 
 SurfaceRays::SurfaceRays(const Scene& scene, const Solution& solution) {
-    Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
+    Bounds3 box;
     for (const Object& o : scene.objects)
-        for (const Vec3& p : o.positions) {
-            lo = vmin(lo, p);
-            hi = vmax(hi, p);
-        }
-    if (lo.x <= hi.x) {
-        m_centre = (lo + hi) * 0.5;
-        m_extent = std::max(length(hi - lo), 1e-300);
+        for (const Vec3& p : o.positions) box.extend(p);
+    if (!box.empty()) {
+        m_centre = box.centre();
+        m_extent = std::max(box.diagonal(), 1e-300);
     }
     m_device = rtcNewDevice("threads=1");  // traversal only; TBB drives parallelism
     if (!m_device) throw InternalError("surface rays: rtcNewDevice failed");

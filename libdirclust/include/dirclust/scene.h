@@ -130,6 +130,8 @@ struct Scene {
 double faceArea(const Object& object, const Face& face);
 /// Unit normal of a face (area-weighted for quads), zero for a degenerate face.
 Vec3 faceNormal(const Object& object, const Face& face);
+/// The box of every object's positions and every light's position (empty for an empty scene).
+Bounds3 sceneBounds(const Scene& scene);
 Vec3 faceCentroid(const Object& object, const Face& face);
 
 /// Appends a polygon (>= 3 positions already in object.positions, given by index) as

@@ -47,6 +47,18 @@ inline Vec3 vmax(const Vec3& a, const Vec3& b) {
 inline bool isFinite(const Vec3& v) {
     return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
 }
+/// An axis-aligned box of points; empty (lo above hi) until a point is added.
+struct Bounds3 {
+    Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
+    void extend(const Vec3& p) {
+        lo = vmin(lo, p);
+        hi = vmax(hi, p);
+    }
+    bool empty() const { return !(lo.x <= hi.x); }
+    Vec3 centre() const { return (lo + hi) * 0.5; }
+    /// Length of the diagonal; 0 when empty.
+    double diagonal() const { return empty() ? 0.0 : length(hi - lo); }
+};
 /// Two unit vectors completing n (unit) to a right-handed orthonormal frame (Duff et al. 2017).
 inline void orthonormalBasis(const Vec3& n, Vec3& t, Vec3& b) {
     const double sign = std::copysign(1.0, n.z);

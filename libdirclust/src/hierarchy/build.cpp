@@ -166,18 +166,9 @@ void Hierarchy::applyFineGeometry(Element& e) const {
 }
 
 void Hierarchy::chooseFrame() {
-    Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
-    for (const Object& o : scene.objects)
-        for (const Vec3& p : o.positions) {
-            lo = vmin(lo, p);
-            hi = vmax(hi, p);
-        }
-    for (const Light& l : scene.lights) {
-        lo = vmin(lo, l.position);
-        hi = vmax(hi, l.position);
-    }
-    const double diagonal = lo.x <= hi.x ? length(hi - lo) : 0.0;
-    worldOrigin = lo.x <= hi.x ? lo : Vec3{};
+    const Bounds3 bounds = sceneBounds(scene);
+    const double diagonal = bounds.diagonal();
+    worldOrigin = bounds.empty() ? Vec3{} : bounds.lo;
     worldScale = diagonal > 0 && std::isfinite(diagonal) ? diagonal : 1.0;
     // Point lights in the local frame: E = I/r², so intensities scale by 1/worldScale².
     lights = scene.lights;
@@ -282,19 +273,13 @@ void Hierarchy::buildElements() {
         }
     }
     totalArea = 0;
-    Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
+    Bounds3 bounds;
     for (uint32_t r : roots) {
         totalArea += elements[r].area;
-        for (int k = 0; k < elements[r].count; ++k) {
-            lo = vmin(lo, elements[r].corners[size_t(k)]);
-            hi = vmax(hi, elements[r].corners[size_t(k)]);
-        }
+        for (int k = 0; k < elements[r].count; ++k) bounds.extend(elements[r].corners[size_t(k)]);
     }
-    for (const Light& l : lights) {
-        lo = vmin(lo, l.position);
-        hi = vmax(hi, l.position);
-    }
-    sceneDiagonal = roots.empty() && scene.lights.empty() ? 1.0 : length(hi - lo);
+    for (const Light& l : lights) bounds.extend(l.position);
+    sceneDiagonal = roots.empty() && scene.lights.empty() ? 1.0 : length(bounds.hi - bounds.lo);
     if (!(sceneDiagonal > 0)) sceneDiagonal = 1;
     minElementArea = totalArea * options.minElementAreaFraction;
 }
@@ -447,11 +432,9 @@ void Hierarchy::buildClusters() {
     // the same way whatever the scene's scale: the tree, and so the solution, is scale-
     // invariant.
     constexpr uint32_t kLeafSize = 4;
-    Vec3 sceneLo{1e300, 1e300, 1e300}, sceneHi{-1e300, -1e300, -1e300};
-    for (uint32_t r : roots) {
-        sceneLo = vmin(sceneLo, elements[r].center);
-        sceneHi = vmax(sceneHi, elements[r].center);
-    }
+    Bounds3 centres;
+    for (uint32_t r : roots) centres.extend(elements[r].center);
+    const Vec3 sceneLo = centres.lo, sceneHi = centres.hi;
     const double extent = std::max({sceneHi.x - sceneLo.x, sceneHi.y - sceneLo.y, sceneHi.z - sceneLo.z, 1e-300});
     std::vector<std::array<int64_t, 3>> key(elements.size());
     for (uint32_t r : roots)
@@ -466,21 +449,18 @@ void Hierarchy::buildClusters() {
         Cluster& c = clusters[t.cluster];
         c.rootBegin = t.begin;
         c.rootEnd = t.end;
-        Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
+        Bounds3 box;
         std::array<int64_t, 3> klo{INT64_MAX, INT64_MAX, INT64_MAX}, khi{INT64_MIN, INT64_MIN, INT64_MIN};
         for (uint32_t i = t.begin; i < t.end; ++i) {
             const Element& e = elements[rootOrder[i]];
-            for (int k = 0; k < e.count; ++k) {
-                lo = vmin(lo, e.corners[size_t(k)]);
-                hi = vmax(hi, e.corners[size_t(k)]);
-            }
+            for (int k = 0; k < e.count; ++k) box.extend(e.corners[size_t(k)]);
             for (size_t a = 0; a < 3; ++a) {
                 klo[a] = std::min(klo[a], key[rootOrder[i]][a]);
                 khi[a] = std::max(khi[a], key[rootOrder[i]][a]);
             }
         }
-        c.lo = lo;
-        c.hi = hi;
+        c.lo = box.lo;
+        c.hi = box.hi;
         if (t.end - t.begin <= kLeafSize) {
             c.firstChild = uint32_t(clusterChildren.size());
             c.childCount = t.end - t.begin;
