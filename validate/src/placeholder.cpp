@@ -1,2 +1,0 @@
-// The validation library (Monte Carlo reference, comparisons); sources land here.
-namespace dirclust::validate {}
