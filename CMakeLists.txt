@@ -49,11 +49,13 @@ find_path(DIRCLUST_OCIO_INCLUDE_DIR OpenColorIO/OpenColorIO.h REQUIRED)
 set_target_properties(OpenColorIO::OpenColorIO PROPERTIES
   INTERFACE_INCLUDE_DIRECTORIES ${DIRCLUST_OCIO_INCLUDE_DIR})
 
+include(cmake/version.cmake)
 add_subdirectory(libdirclust)
 add_subdirectory(importers)
 add_subdirectory(exporters)
 add_subdirectory(validate)
 add_subdirectory(cli)
+include(cmake/install.cmake)
 
 if(DIRCLUST_BUILD_TESTS)
   find_package(GTest CONFIG REQUIRED)

@@ -6,6 +6,6 @@ target_include_directories(dirclust_exporters PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 target_link_libraries(dirclust_exporters PUBLIC dirclust
   PRIVATE nlohmann_json::nlohmann_json OpenMeshCore OpenEXR::OpenEXR OpenColorIO::OpenColorIO
-          embree TBB::tbb ZLIB::ZLIB dirclust_warnings)
+          embree TBB::tbb ZLIB::ZLIB $<BUILD_INTERFACE:dirclust_warnings>)
 target_compile_definitions(dirclust_exporters PRIVATE
   DIRCLUST_OCIO_CONFIG_DIR="${CMAKE_SOURCE_DIR}/exporters/ocio")

@@ -6,6 +6,7 @@ file(GLOB_RECURSE DIRCLUST_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE
 add_library(dirclust ${DIRCLUST_CORE_SOURCES})
 add_library(dirclust::dirclust ALIAS dirclust)
 target_include_directories(dirclust PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<BUILD_INTERFACE:${DIRCLUST_GENERATED_INCLUDE_DIR}>
+  $<INSTALL_INTERFACE:include>)
 target_include_directories(dirclust PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(dirclust PRIVATE embree TBB::tbb dirclust_warnings)
+target_link_libraries(dirclust PRIVATE embree TBB::tbb $<BUILD_INTERFACE:dirclust_warnings>)

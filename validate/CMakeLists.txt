@@ -4,4 +4,4 @@ add_library(dirclust::validate ALIAS dirclust_validate)
 target_include_directories(dirclust_validate PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 target_link_libraries(dirclust_validate PUBLIC dirclust dirclust_importers dirclust_exporters
-  PRIVATE nlohmann_json::nlohmann_json embree TBB::tbb dirclust_warnings)
+  PRIVATE nlohmann_json::nlohmann_json embree TBB::tbb $<BUILD_INTERFACE:dirclust_warnings>)
