@@ -13,6 +13,7 @@
 #include "dirclust/io/output_stage.h"
 #include "dirclust/io/scene_io.h"
 #include "dirclust/solver.h"
+#include "dirclust/version.h"
 #include "run_info.h"
 #include "solve_outputs.h"
 
@@ -171,6 +172,10 @@ void runSolve(const SolveArgs& a, const Globals& globals) {
     const double tGather = tGatherFaces + exported.gatherSeconds;
 
     nlohmann::ordered_json r;
+    // What made this output: the build, and the command line (the options as given; the
+    // values in force are the keys below).
+    r["dirclust"] = {{"version", DIRCLUST_VERSION}, {"commit", buildCommit()}};
+    r["command_line"] = globals.commandLine;
     r["scene"] = a.scene;
     r["clustering"] = toString(opt.clustering);
     r["sh_order"] = opt.shOrder;

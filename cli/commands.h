@@ -4,13 +4,21 @@
 
 #include <CLI/CLI.hpp>
 
+#include <string>
+#include <vector>
+
 #include "dirclust/log.h"
 
 namespace dirclust::cli {
 
 struct Globals {
     bool quiet = false;
+    std::vector<std::string> commandLine;  ///< argv as given, the program name first
 };
+
+/// The git commit this build was made from, "-dirty" appended when tracked files differed
+/// from it, or "unknown" without git (generated at build time, cmake/build_commit.cmake).
+const char* buildCommit();
 
 /// Progress reporter for stderr: a bar on a terminal, plain lines otherwise, nothing when
 /// quiet. Also stops the run when SIGINT/SIGTERM arrived.

@@ -5,10 +5,12 @@
 #include <csignal>
 #include <cstdio>
 #include <iostream>
+#include <string>
 
 #include "commands.h"
 #include "dirclust/error.h"
 #include "dirclust/io/output_stage.h"
+#include "dirclust/version.h"
 
 namespace {
 volatile std::sig_atomic_t g_interrupted = 0;
@@ -18,6 +20,30 @@ extern "C" void onSignal(int) { g_interrupted = 1; }
 namespace dirclust::cli {
 
 bool interrupted() { return g_interrupted != 0; }
+
+namespace {
+
+/// The one message for a command line that CLI11 refused: a missing argument names its
+/// command; a missing or unknown command lists the commands; the rest is CLI11's own.
+std::string commandLineError(const CLI::App& app, const CLI::ParseError& e, int argc, char** argv) {
+    const std::vector<CLI::App*> chosen = app.get_subcommands();
+    if (!chosen.empty()) {
+        const std::string name = chosen.front()->get_name();
+        if (e.get_name() == "RequiredError")
+            return name + ": " + e.what() + " (dirclust " + name + " --help lists the arguments)";
+        return e.what();
+    }
+    std::string commands;
+    for (const CLI::App* sub : app.get_subcommands(std::function<bool(const CLI::App*)>()))
+        commands += (commands.empty() ? "" : ", ") + sub->get_name();
+    for (int i = 1; i < argc; ++i)
+        if (argv[i][0] != '-')
+            return std::string(argv[i]) + " is not a command; the commands are " + commands + " (dirclust --help)";
+    if (e.get_name() == "RequiredError") return "no command given; the commands are " + commands + " (dirclust --help)";
+    return e.what();
+}
+
+}  // namespace
 
 ProgressCallback makeProgress(const Globals& globals) {
     const bool quiet = globals.quiet;
@@ -57,7 +83,10 @@ int main(int argc, char** argv) {
                  "clustering"};
     app.require_subcommand(1);
     app.fallthrough();  // --quiet is accepted after the subcommand too
+    app.set_version_flag("--version", std::string("dirclust ") + DIRCLUST_VERSION + " (" + cli::buildCommit() + ")",
+                         "Print the version and the commit it was built from, then exit");
     cli::Globals globals;
+    globals.commandLine.assign(argv, argv + argc);
     app.add_flag("--quiet,-q", globals.quiet, "No progress output");
     cli::addSolveCommand(app, globals);
     cli::addRenderCommand(app, globals);
@@ -80,8 +109,10 @@ int main(int argc, char** argv) {
         return app.exit(e);
     } catch (const CLI::CallForAllHelp& e) {
         return app.exit(e);
+    } catch (const CLI::CallForVersion& e) {
+        return app.exit(e);
     } catch (const CLI::ParseError& e) {
-        std::cerr << "dirclust: " << e.what() << "\n";
+        std::cerr << "dirclust: " << cli::commandLineError(app, e, argc, argv) << "\n";
         return 1;
     } catch (const Cancelled&) {
         io::removeActiveStages();
