@@ -3,15 +3,20 @@
 # progress does not stop the others from building. All run under ctest.
 include(GoogleTest)
 
+# Shared test helpers, header-only (tests/support/): temp dirs, files and shell commands,
+# random samplers. Its include root is tests/, so tests name "support/..." and "cli/...".
+add_library(dirclust_test_support INTERFACE)
+target_include_directories(dirclust_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(dirclust_test_support INTERFACE dirclust)
+
 function(dirclust_layer_tests layer)
   file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${layer}/*.cpp)
   if(NOT _srcs)
     return()
   endif()
   add_executable(${layer}_tests ${_srcs})
-  target_link_libraries(${layer}_tests PRIVATE ${ARGN} GTest::gtest GTest::gtest_main
+  target_link_libraries(${layer}_tests PRIVATE ${ARGN} dirclust_test_support GTest::gtest GTest::gtest_main
     nlohmann_json::nlohmann_json TBB::tbb dirclust_warnings)
-  target_include_directories(${layer}_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${layer}_tests PRIVATE
     DIRCLUST_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     DIRCLUST_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"

@@ -22,47 +22,16 @@
 #include <thread>
 #include <vector>
 
+#include "support/files.h"
+#include "support/temp_dir.h"
+
 namespace dirclust::clitest {
 
 namespace fs = std::filesystem;
 
-inline std::string readFile(const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    std::ostringstream s;
-    s << in.rdbuf();
-    return s.str();
-}
-
-inline void writeFile(const fs::path& p, const std::string& content) {
-    std::ofstream out(p, std::ios::binary | std::ios::trunc);
-    out << content;
-    if (!out) throw std::runtime_error("cannot write " + p.string());
-}
-
-/// A fresh directory under the system temp directory, removed with its contents.
-class TempDir {
-public:
-    explicit TempDir(const std::string& tag = "cli") {
-        std::string pattern = (fs::temp_directory_path() / ("dirclust_" + tag + "_XXXXXX")).string();
-        if (!mkdtemp(pattern.data())) throw std::runtime_error("mkdtemp failed");
-        m_path = pattern;
-    }
-    ~TempDir() {
-        std::error_code ec;
-        // Restore permissions a test may have removed, so that removal succeeds.
-        for (auto it = fs::recursive_directory_iterator(m_path, ec); !ec && it != fs::recursive_directory_iterator();
-             it.increment(ec))
-            fs::permissions(it->path(), fs::perms::owner_all, fs::perm_options::add, ec);
-        fs::remove_all(m_path, ec);
-    }
-    TempDir(const TempDir&) = delete;
-    TempDir& operator=(const TempDir&) = delete;
-    const fs::path& path() const { return m_path; }
-    fs::path operator/(const std::string& name) const { return m_path / name; }
-
-private:
-    fs::path m_path;
-};
+using test::readFile;
+using test::TempDir;
+using test::writeFile;
 
 /// Every regular file under `dir` (relative path -> bytes), and every directory as an
 /// entry with a trailing '/' and no content: a snapshot to compare before and after a run.

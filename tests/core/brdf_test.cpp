@@ -5,26 +5,16 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <random>
 #include <vector>
+
+#include "support/sampling.h"
 
 using namespace dirclust;
 
 namespace {
 
-// Uniform numbers from the raw mt19937_64 sequence (fixed by the standard; the standard
-// distributions are not).
-struct Uniform {
-    std::mt19937_64 engine{12345};
-    double operator()() { return double(engine() >> 11) * 0x1.0p-53; }
-};
-
-Vec3 uniformSphere(Uniform& u) {
-    const double z = 1 - 2 * u();
-    const double r = std::sqrt(std::max(0.0, 1 - z * z));
-    const double phi = 2 * kPi * u();
-    return {r * std::cos(phi), r * std::sin(phi), z};
-}
+using test::Uniform;
+using test::uniformSphere;
 
 Material lambertian(double rho) {
     Material m;
@@ -53,7 +43,7 @@ const Vec3 kNormal = normalize(Vec3{0.3, -0.2, 0.9});
 }  // namespace
 
 TEST(Brdf, Reciprocity) {
-    Uniform u;
+    Uniform u(12345);
     const std::vector<Material> materials = {lambertian(0.7), phong(0.2, 0.7, 1),
                                              phong(0.1, 0.8, 40), phong(0.0, 1.0, 1000, true)};
     for (const Material& m : materials)
@@ -98,7 +88,7 @@ TEST(Brdf, PhongValueOnTheMirrorDirection) {
 }
 
 TEST(Brdf, PhongWithoutSpecularIsLambertian) {
-    Uniform u;
+    Uniform u(12345);
     const Material l = lambertian(0.6), p = phong(0.6, 0.0, 30);
     for (int i = 0; i < 500; ++i) {
         const Vec3 wi = uniformSphere(u), wo = uniformSphere(u);
@@ -147,7 +137,7 @@ TEST(Brdf, DirectionalAlbedoAtMostOne) {
 // brdfEval, so it checks all three; the tolerance is 4 computed standard errors plus the
 // quadrature bound.
 TEST(Brdf, SamplingEstimatesTheAlbedo) {
-    Uniform u;
+    Uniform u(12345);
     Vec3 t, b;
     orthonormalBasis(kNormal, t, b);
     for (double e : {1.0, 30.0, 1000.0})

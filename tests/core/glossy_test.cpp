@@ -13,29 +13,20 @@
 #include <functional>
 #include <map>
 #include <memory>
-#include <random>
 #include <string>
 #include <tuple>
 #include <vector>
 
 #include "dirclust/brdf.h"
 #include "dirclust/error.h"
+#include "support/sampling.h"
 
 using namespace dirclust;
 
 namespace {
 
-struct Uniform {
-    std::mt19937_64 engine{777};
-    double operator()() { return double(engine() >> 11) * 0x1.0p-53; }
-};
-
-Vec3 uniformSphere(Uniform& u) {
-    const double z = 1 - 2 * u();
-    const double r = std::sqrt(std::max(0.0, 1 - z * z));
-    const double phi = 2 * kPi * u();
-    return {r * std::cos(phi), r * std::sin(phi), z};
-}
+using test::Uniform;
+using test::uniformSphere;
 
 Material lambertian(double rho) {
     Material m;
@@ -178,7 +169,7 @@ const Vec3 kTilted = normalize(Vec3{0.3, -0.5, 0.81});
 TEST(GlossySh, MirrorIsParitySign) {
     // The mirror z → −z that maps an incoming direction to its reflection in the local frame
     // acts on real SH without the Condon–Shortley phase as Y_lm(x,y,−z) = (−1)^{l+m} Y_lm.
-    Uniform u;
+    Uniform u(777);
     double a[shCount(16)], b[shCount(16)];
     for (int s = 0; s < 50; ++s) {
         const Vec3 w = uniformSphere(u);
@@ -195,7 +186,7 @@ TEST(GlossySh, FrameMatchesShRotation) {
     // ShFrame composes z-rotations with fixed 90° x-rotations; it must equal sh.h's
     // ShRotation of its own localFromWorld matrix (rows tangent, bitangent, normal), map n to
     // +z, and satisfy f_local(localFromWorld·ω) = f_world(ω). All exact: rounding only.
-    Uniform u;
+    Uniform u(777);
     std::vector<Vec3> normals = {{0, 0, 1}, {0, 0, -1}, {1, 0, 0}, kTilted};
     for (int i = 0; i < 4; ++i) normals.push_back(uniformSphere(u));
     for (int order : {0, 3, 16})
@@ -254,7 +245,7 @@ TEST(Glossy, ImpulseMatchesDirectProjection) {
     // converges spectrally, and its error is bounded by the difference of two resolutions
     // (measured: below 1e-12 of the largest coefficient). 1e-12 of the scale covers rounding.
     const int order = 12;
-    Uniform u;
+    Uniform u(777);
     const std::vector<Vec3> normals = {{0, 0, 1}, {-1, 0, 0}, kTilted, uniformSphere(u)};
     const double area = 2.5, irradiancePerp = 1.7;
     for (double e : {1.0, 10.0, 40.0, 200.0})
@@ -291,7 +282,7 @@ TEST(Glossy, MatrixMatchesIntegratedImpulses) {
     // kink lies on their boundary), so Gauss–Legendre in n·ω' converges spectrally; two
     // resolutions bound the quadrature error.
     const int orderIn = 6, orderOut = 8;
-    Uniform u;
+    Uniform u(777);
     std::vector<double> incident(size_t(shCount(orderIn)));
     for (double& c : incident) c = u() - 0.5;
     incident[0] = 2;
@@ -334,7 +325,7 @@ TEST(Glossy, RotatingTheSceneRotatesTheResult) {
     const int order = 10;
     const Material material = phong(0.1, 0.8, 40);
     const GlossyTransfer transfer(material, order, order);
-    Uniform u;
+    Uniform u(777);
     std::vector<double> incident(size_t(shCount(order)));
     for (double& c : incident) c = u() - 0.5;
     for (int trial = 0; trial < 5; ++trial) {
@@ -365,7 +356,7 @@ TEST(Glossy, PhongWithoutSpecularIsLambertian) {
     // impulse's irradiance, or for an SH distribution E = ∫ D(ω') T_n(−ω') dω' =
     // Σ D_lm Â_l Y_lm(−n) (exact for band-limited D). Closed forms: only rounding remains.
     const int orderIn = 5, orderOut = 8;
-    Uniform u;
+    Uniform u(777);
     std::vector<double> incident(size_t(shCount(orderIn)));
     for (double& c : incident) c = u() - 0.3;
     std::vector<double> tangentBack(size_t(shCount(orderIn)), 0.0);

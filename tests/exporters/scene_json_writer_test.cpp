@@ -14,27 +14,17 @@
 #include "dirclust/io/scene_io.h"
 #include "dirclust/io/scene_json_writer.h"
 #include "dirclust/io/usd.h"
+#include "support/files.h"
+#include "support/temp_dir.h"
 
 namespace dirclust::io {
 namespace {
 
 namespace fs = std::filesystem;
 
-fs::path freshDir(const std::string& name) {
-    const fs::path dir = fs::path(testing::TempDir()) / name;
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-    return dir;
-}
-
-void writeText(const fs::path& file, const std::string& text) { std::ofstream(file, std::ios::binary) << text; }
-
-std::string readText(const fs::path& file) {
-    std::ifstream in(file, std::ios::binary);
-    std::ostringstream s;
-    s << in.rdbuf();
-    return s.str();
-}
+using test::readFile;
+using test::TempDir;
+using test::writeFile;
 
 /// Every construct the writer has a form for: inline quad and polygon, box, room, a mesh
 /// with UVs and a pentagon (a fan), a transformed box (world-space mesh), subdivision
@@ -126,10 +116,10 @@ f 3 4 1
 )";
 
 fs::path writeSourceScene(const fs::path& dir) {
-    writeText(dir / "parts.obj", kParts);
-    writeText(dir / "cage.obj", kCage);
-    writeText(dir / "tetra.obj", kTetra);
-    writeText(dir / "scene.json", kScene);
+    writeFile(dir / "parts.obj", kParts);
+    writeFile(dir / "cage.obj", kCage);
+    writeFile(dir / "tetra.obj", kTetra);
+    writeFile(dir / "scene.json", kScene);
     return dir / "scene.json";
 }
 
@@ -232,11 +222,12 @@ void expectSameScene(const Scene& a, const Scene& b) {
 }
 
 TEST(SceneJsonWriter, RoundTripKeepsGeometryMaterialsLightsAndCamera) {
-    const fs::path dir = freshDir("dirclust_scene_json_writer");
+    const TempDir tmp("scene_json_writer");
+    const fs::path& dir = tmp.path();
     const Scene original = loadScene(writeSourceScene(dir));
     fs::create_directories(dir / "out");
     const std::string text = writeSceneJson(original, dir / "out" / "converted.json");
-    EXPECT_EQ(readText(dir / "out" / "converted.json"), text);
+    EXPECT_EQ(readFile(dir / "out" / "converted.json"), text);
     const Scene back = loadScene(dir / "out" / "converted.json");
     expectSameScene(original, back);
 
@@ -262,7 +253,8 @@ TEST(SceneJsonWriter, RoundTripKeepsGeometryMaterialsLightsAndCamera) {
 }
 
 TEST(SceneJsonWriter, MeshFilesKeepPolygonsUvsAndCageIndices) {
-    const fs::path dir = freshDir("dirclust_scene_json_writer_meshes");
+    const TempDir tmp("scene_json_writer_meshes");
+    const fs::path& dir = tmp.path();
     const Scene scene = loadScene(writeSourceScene(dir));
     const SceneJsonFiles files = formatSceneJson(scene, "m");
     std::string parts, cage;
@@ -337,8 +329,9 @@ TEST(SceneJsonWriter, NamesLoadSceneRefusesAreMadeUnique) {
 }
 
 TEST(SceneJsonWriter, UnwritableDestinationNamesIt) {
-    const fs::path dir = freshDir("dirclust_scene_json_writer_error");
-    writeText(dir / "file", "not a directory");
+    const TempDir tmp("scene_json_writer_error");
+    const fs::path& dir = tmp.path();
+    writeFile(dir / "file", "not a directory");
     Scene scene;
     scene.materials.push_back(Material{});
     try {
@@ -354,7 +347,8 @@ TEST(SceneJsonWriter, UnwritableDestinationNamesIt) {
 /// JSON must have.)
 TEST(SceneJsonWriter, UsdStagesConvertToJson) {
     const fs::path data = fs::path(DIRCLUST_TEST_DATA_DIR) / "usd";
-    const fs::path dir = freshDir("dirclust_scene_json_writer_usd");
+    const TempDir tmp("scene_json_writer_usd");
+    const fs::path& dir = tmp.path();
     int converted = 0;
     for (const char* name : {"z_up_stage", "nested_transforms", "default_subdivision", "preview_surface", "st",
                              "display_color", "holes"}) {

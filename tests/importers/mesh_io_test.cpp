@@ -16,6 +16,8 @@
 
 #include "dirclust/error.h"
 #include "dirclust/io/scene_io.h"
+#include "support/expect_error.h"
+#include "support/temp_dir.h"
 
 namespace dirclust::io {
 namespace {
@@ -25,38 +27,9 @@ namespace fs = std::filesystem;
 const fs::path kData = fs::path(DIRCLUST_TEST_DATA_DIR) / "importers";
 const double kTetrahedronArea = 1.5 + std::sqrt(3.0) / 2;
 
-/// A fresh directory per test, removed afterwards.
-class TempDir {
-public:
-    TempDir() {
-        std::string pattern = (fs::temp_directory_path() / "dirclust_mesh_io_XXXXXX").string();
-        if (!mkdtemp(pattern.data())) throw std::runtime_error("mkdtemp failed");
-        m_path = pattern;
-    }
-    ~TempDir() {
-        std::error_code ec;
-        fs::remove_all(m_path, ec);
-    }
-    fs::path write(const std::string& name, const std::string& bytes) const {
-        const fs::path p = m_path / name;
-        std::ofstream(p, std::ios::binary) << bytes;
-        return p;
-    }
-    const fs::path& path() const { return m_path; }
+using test::TempDir;
 
-private:
-    fs::path m_path;
-};
-
-void expectError(const std::function<void()>& f, const std::string& substring) {
-    try {
-        f();
-        ADD_FAILURE() << "expected dirclust::Error containing: " << substring;
-    } catch (const Error& e) {
-        EXPECT_NE(std::string(e.what()).find(substring), std::string::npos)
-            << "message: " << e.what() << "\nexpected to contain: " << substring;
-    }
-}
+using test::expectError;
 
 double totalArea(const Object& o) {
     double a = 0;

@@ -12,6 +12,8 @@
 
 #include "dirclust/error.h"
 #include "dirclust/io/scene_io.h"
+#include "support/expect_error.h"
+#include "support/temp_dir.h"
 
 namespace dirclust::io {
 namespace {
@@ -20,27 +22,7 @@ namespace fs = std::filesystem;
 
 const fs::path kData = fs::path(DIRCLUST_TEST_DATA_DIR) / "importers";
 
-class TempDir {
-public:
-    TempDir() {
-        std::string pattern = (fs::temp_directory_path() / "dirclust_scene_json_XXXXXX").string();
-        if (!mkdtemp(pattern.data())) throw std::runtime_error("mkdtemp failed");
-        m_path = pattern;
-    }
-    ~TempDir() {
-        std::error_code ec;
-        fs::remove_all(m_path, ec);
-    }
-    fs::path write(const std::string& name, const std::string& text) const {
-        const fs::path p = m_path / name;
-        std::ofstream(p, std::ios::binary) << text;
-        return p;
-    }
-    const fs::path& path() const { return m_path; }
-
-private:
-    fs::path m_path;
-};
+using test::TempDir;
 
 /// Parses `text` as if it were kData/scene.json (so "cube.obj" resolves to the test data).
 Scene parse(const std::string& text) { return parseSceneJson(text, kData / "scene.json"); }
@@ -55,15 +37,7 @@ std::string sceneWith(const std::string& objects, const std::string& extra = "",
            (extra.empty() ? "" : ", " + extra) + "}";
 }
 
-void expectError(const std::function<void()>& f, const std::string& substring) {
-    try {
-        f();
-        ADD_FAILURE() << "expected dirclust::Error containing: " << substring;
-    } catch (const Error& e) {
-        EXPECT_NE(std::string(e.what()).find(substring), std::string::npos)
-            << "message: " << e.what() << "\nexpected to contain: " << substring;
-    }
-}
+using test::expectError;
 void expectParseError(const std::string& text, const std::string& substring) {
     SCOPED_TRACE(text);
     expectError([&] { parse(text); }, substring);

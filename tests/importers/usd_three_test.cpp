@@ -18,6 +18,8 @@
 
 #include "dirclust/io/subdivision.h"
 #include "dirclust/io/usd.h"
+#include "support/files.h"
+#include "support/temp_dir.h"
 
 namespace dirclust::io {
 namespace {
@@ -107,23 +109,15 @@ TEST(UsdThree, ThreeJsLoadsWhatWriteUsdaWrites) {
 
     std::vector<Expected> expected;
     const Scene scene = sceneAndExpectations(expected);
-    const fs::path dir = fs::path(testing::TempDir()) / "dirclust_usd_three_test";
-    fs::create_directories(dir);
-    const fs::path usda = dir / "scene.usda";
-    std::ofstream(usda) << writeUsda(scene);
+    const test::TempDir dir("usd_three");
+    const fs::path usda = dir.write("scene.usda", writeUsda(scene));
     const fs::path errors = dir / "stderr.txt";
 
     const std::string command = "node \"" + (kCheckDir / "check_usda.mjs").string() + "\" \"" +
                                 usda.string() + "\" 2> \"" + errors.string() + "\"";
-    FILE* pipe = popen(command.c_str(), "r");
-    ASSERT_NE(pipe, nullptr) << command;
-    std::string output;
-    std::array<char, 4096> buffer{};
-    for (size_t n; (n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0;) output.append(buffer.data(), n);
-    const int status = pclose(pipe);
-    std::ifstream errorStream(errors);
-    const std::string errorText((std::istreambuf_iterator<char>(errorStream)), std::istreambuf_iterator<char>());
-    ASSERT_EQ(status, 0) << command << "\n" << errorText;
+    const test::CommandResult run = test::runShell(command);
+    ASSERT_EQ(run.status, 0) << command << "\n" << test::readFile(errors);
+    const std::string& output = run.output;
 
     const nlohmann::json result = nlohmann::json::parse(output);
     const auto& meshes = result.at("meshes");

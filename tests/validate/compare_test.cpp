@@ -16,6 +16,7 @@
 #include "dirclust/error.h"
 #include "dirclust/io/exr_image.h"
 #include "dirclust/io/lightmap.h"
+#include "support/temp_dir.h"
 
 using namespace dirclust;
 namespace fs = std::filesystem;
@@ -48,19 +49,7 @@ std::string compareError(const std::string& a, const std::string& b) {
     return "no error";
 }
 
-struct TempDir {
-    fs::path path;
-    explicit TempDir(const std::string& name)
-        : path(fs::temp_directory_path() /
-               ("dirclust_compare_" + name + "_" + std::to_string(::getpid()))) {
-        fs::remove_all(path);
-        fs::create_directories(path);
-    }
-    ~TempDir() { fs::remove_all(path); }
-    void write(const std::string& file, const std::string& text) const {
-        std::ofstream(path / file, std::ios::binary) << text;
-    }
-};
+using test::TempDir;
 
 }  // namespace
 
@@ -123,9 +112,9 @@ TEST(Compare, Directories) {
     a.write("report.json", R"({"clustering": "directional", "timing_s": {"total": 1.5}})");
     b.write("report.json", R"({"method": "monte-carlo", "timing_s": {"total": 20}})");
     // Images: pixel differences (0,0,0), (1,1,1); Σ|ΔL|² = 3, Σ|L_ref|² = 6.
-    io::writeExrRgb(a.path / "render.exr", 2, 1, {1, 1, 1, 2, 2, 2}, false);
-    io::writeExrRgb(b.path / "render.exr", 2, 1, {1, 1, 1, 1, 1, 1}, true);
-    const validate::CompareResult r = validate::compareDirectories(a.path, b.path);
+    io::writeExrRgb(a.path() / "render.exr", 2, 1, {1, 1, 1, 2, 2, 2}, false);
+    io::writeExrRgb(b.path() / "render.exr", 2, 1, {1, 1, 1, 1, 1, 1}, true);
+    const validate::CompareResult r = validate::compareDirectories(a.path(), b.path());
     EXPECT_NEAR(r.relativeRms, std::sqrt(3.0 / 11.0), 1e-15);
     ASSERT_TRUE(r.imageRelativeRms.has_value());
     EXPECT_NEAR(*r.imageRelativeRms, std::sqrt(0.5), 1e-12);
@@ -143,21 +132,21 @@ TEST(Compare, Directories) {
     EXPECT_NEAR(doc["image"]["rel_rms"].get<double>(), std::sqrt(0.5), 1e-12);
     EXPECT_EQ(doc["reports"]["a"]["timing_total_s"], 1.5);
 
-    io::writeExrRgb(b.path / "render.exr", 1, 2, {1, 1, 1, 1, 1, 1}, false);
-    EXPECT_THROW(validate::compareDirectories(a.path, b.path), Error);
-    fs::remove(b.path / "render.exr");
-    EXPECT_FALSE(validate::compareDirectories(a.path, b.path).imageRelativeRms.has_value());
+    io::writeExrRgb(b.path() / "render.exr", 1, 2, {1, 1, 1, 1, 1, 1}, false);
+    EXPECT_THROW(validate::compareDirectories(a.path(), b.path()), Error);
+    fs::remove(b.path() / "render.exr");
+    EXPECT_FALSE(validate::compareDirectories(a.path(), b.path()).imageRelativeRms.has_value());
     b.write("report.json", "{not json");
     try {
-        validate::compareDirectories(a.path, b.path);
+        validate::compareDirectories(a.path(), b.path());
         FAIL() << "expected an error";
     } catch (const Error& e) {
         EXPECT_NE(std::string(e.what()).find("report.json: not valid JSON"), std::string::npos)
             << e.what();
     }
-    fs::remove(b.path / "faces.csv");
+    fs::remove(b.path() / "faces.csv");
     try {
-        validate::compareDirectories(a.path, b.path);
+        validate::compareDirectories(a.path(), b.path());
         FAIL() << "expected an error";
     } catch (const Error& e) {
         EXPECT_NE(std::string(e.what()).find("faces.csv: cannot read"), std::string::npos)
@@ -321,13 +310,13 @@ TEST(Compare, DirectoriesWithASecondReference) {
     for (const TempDir* d : {&a, &b, &c}) d->write("faces.csv", kReference);
     a.write("faces.csv", kSolution);
     // A: (1, 2); B: (1, 1); C: (1, 3) per pixel, grey. m = (1, 2): A is exact against it.
-    writeChannels(a.path / "render.exr", 2, 1, {1, 1, 1, 2, 2, 2}, {{"region", {0, 2}}});
-    io::writeExrRgb(b.path / "render.exr", 2, 1, {1, 1, 1, 1, 1, 1}, false);
-    io::writeExrRgb(c.path / "render.exr", 2, 1, {1, 1, 1, 3, 3, 3}, false);
-    EXPECT_EQ(io::readExrChannel(a.path / "render.exr", "region"), (std::vector<float>{0, 2}));
-    EXPECT_TRUE(io::readExrChannel(b.path / "render.exr", "region").empty());
+    writeChannels(a.path() / "render.exr", 2, 1, {1, 1, 1, 2, 2, 2}, {{"region", {0, 2}}});
+    io::writeExrRgb(b.path() / "render.exr", 2, 1, {1, 1, 1, 1, 1, 1}, false);
+    io::writeExrRgb(c.path() / "render.exr", 2, 1, {1, 1, 1, 3, 3, 3}, false);
+    EXPECT_EQ(io::readExrChannel(a.path() / "render.exr", "region"), (std::vector<float>{0, 2}));
+    EXPECT_TRUE(io::readExrChannel(b.path() / "render.exr", "region").empty());
 
-    const validate::CompareResult r = validate::compareDirectories(a.path, b.path, c.path);
+    const validate::CompareResult r = validate::compareDirectories(a.path(), b.path(), c.path());
     const nlohmann::json doc = nlohmann::json::parse(validate::compareJson(r, "A", "B", "C"));
     EXPECT_EQ(doc["c"], "C");
     EXPECT_NEAR(doc["rel_rms"].get<double>(), std::sqrt(3.0 / 11.0), 1e-15);  // faces: vs B
@@ -348,25 +337,25 @@ TEST(Compare, DirectoriesWithASecondReference) {
     EXPECT_TRUE(doc["lightmaps"].is_null());
 
     // Without C: today's keys, no noise keys; without a region channel: only "all".
-    writeChannels(a.path / "render.exr", 2, 1, {1, 1, 1, 2, 2, 2});
+    writeChannels(a.path() / "render.exr", 2, 1, {1, 1, 1, 2, 2, 2});
     const nlohmann::json one = nlohmann::json::parse(
-        validate::compareJson(validate::compareDirectories(a.path, b.path), "A", "B"));
+        validate::compareJson(validate::compareDirectories(a.path(), b.path()), "A", "B"));
     EXPECT_FALSE(one.contains("c"));
     EXPECT_FALSE(one["image"].contains("rel_rms_measured"));
     EXPECT_EQ(one["image"]["regions"].size(), 1u);
     EXPECT_NEAR(one["image"]["regions"]["all"]["rel_rms"].get<double>(), std::sqrt(0.5), 1e-12);
 
     // C must have what B has, of the same size.
-    fs::remove(c.path / "render.exr");
-    EXPECT_NE(errorOf([&] { validate::compareDirectories(a.path, b.path, c.path); })
-                  .find((c.path / "render.exr").string() + ": missing"),
+    fs::remove(c.path() / "render.exr");
+    EXPECT_NE(errorOf([&] { validate::compareDirectories(a.path(), b.path(), c.path()); })
+                  .find((c.path() / "render.exr").string() + ": missing"),
               std::string::npos);
-    io::writeExrRgb(c.path / "render.exr", 1, 1, {1, 1, 1}, false);
-    EXPECT_NE(errorOf([&] { validate::compareDirectories(a.path, b.path, c.path); })
-                  .find((c.path / "render.exr").string() + " is 1x1 but " +
-                        (b.path / "render.exr").string() + " is 2x1"),
+    io::writeExrRgb(c.path() / "render.exr", 1, 1, {1, 1, 1}, false);
+    EXPECT_NE(errorOf([&] { validate::compareDirectories(a.path(), b.path(), c.path()); })
+                  .find((c.path() / "render.exr").string() + " is 1x1 but " +
+                        (b.path() / "render.exr").string() + " is 2x1"),
               std::string::npos);
-    EXPECT_NE(errorOf([&] { validate::compareDirectories(a.path, b.path, a.path / "nowhere"); })
+    EXPECT_NE(errorOf([&] { validate::compareDirectories(a.path(), b.path(), a.path() / "nowhere"); })
                   .find("nowhere: not a directory"),
               std::string::npos);
 }
@@ -377,25 +366,25 @@ TEST(Compare, Lightmaps) {
     const TempDir a("la"), b("lb"), c("lc");
     a.write("faces.csv", kSolution);  // B has none: faces are not compared
     // wall: B = 1, areas 1, 2, 0, 1; A differs by 1 on the area-2 texel and by 4 on the empty one.
-    writeChannels(a.path / "lightmaps/wall.exr", 2, 2, {1, 1, 1, 2, 2, 2, 5, 5, 5, 1, 1, 1}, {},
+    writeChannels(a.path() / "lightmaps/wall.exr", 2, 2, {1, 1, 1, 2, 2, 2, 5, 5, 5, 1, 1, 1}, {},
                   true);
-    writeChannels(b.path / "lightmaps/wall.exr", 2, 2, std::vector<float>(12, 1.0f),
+    writeChannels(b.path() / "lightmaps/wall.exr", 2, 2, std::vector<float>(12, 1.0f),
                   {{"area", {1, 2, 0, 1}}});
     // lamp: exact, B = 10 on one texel of area 1.
-    writeChannels(a.path / "lightmaps/lamp.exr", 1, 1, {10, 10, 10});
-    writeChannels(b.path / "lightmaps/lamp.exr", 1, 1, {10, 10, 10}, {{"area", {1}}});
-    writeChannels(a.path / "lightmaps/extra.exr", 1, 1, {1, 1, 1});
+    writeChannels(a.path() / "lightmaps/lamp.exr", 1, 1, {10, 10, 10});
+    writeChannels(b.path() / "lightmaps/lamp.exr", 1, 1, {10, 10, 10}, {{"area", {1}}});
+    writeChannels(a.path() / "lightmaps/extra.exr", 1, 1, {1, 1, 1});
     b.write("report.json", R"({"method": "reference-lightmaps", "objects": [
         {"name": "wall", "file": "lightmaps/wall.exr", "emitter": false},
         {"name": "lamp", "file": "lightmaps/lamp.exr", "emitter": true}]})");
     for (const char* name : {"wall.exr", "lamp.exr"})
-        fs::copy_file(b.path / "lightmaps" / name, (fs::create_directories(c.path / "lightmaps"),
-                                                    c.path / "lightmaps" / name));
+        fs::copy_file(b.path() / "lightmaps" / name, (fs::create_directories(c.path() / "lightmaps"),
+                                                    c.path() / "lightmaps" / name));
     // C: the wall's area-2 texel is 1.5 instead of 1, so m = 1.25 there.
-    writeChannels(c.path / "lightmaps/wall.exr", 2, 2, {1, 1, 1, 1.5, 1.5, 1.5, 1, 1, 1, 1, 1, 1},
+    writeChannels(c.path() / "lightmaps/wall.exr", 2, 2, {1, 1, 1, 1.5, 1.5, 1.5, 1, 1, 1, 1, 1, 1},
                   {{"area", {1, 2, 0, 1}}});
 
-    const validate::CompareResult r = validate::compareDirectories(a.path, b.path);
+    const validate::CompareResult r = validate::compareDirectories(a.path(), b.path());
     EXPECT_EQ(r.faces, 0u);
     ASSERT_TRUE(r.lightmaps.has_value());
     const validate::LightmapComparison& lm = *r.lightmaps;
@@ -420,7 +409,7 @@ TEST(Compare, Lightmaps) {
 
     // With C: m = 1.25 on the area-2 texel; Σ w|A − m|² = 2·3·0.75², Σ w|B − C|²/4 =
     // 2·3·0.25/4, Σ w|m|² = 3·(1 + 2·1.5625 + 1) + 300.
-    const validate::CompareResult r2 = validate::compareDirectories(a.path, b.path, c.path);
+    const validate::CompareResult r2 = validate::compareDirectories(a.path(), b.path(), c.path());
     const validate::ErrorEstimate& e = r2.lightmaps->all;
     const double reference = 3 * (1 + 2 * 1.5625 + 1) + 300;
     EXPECT_NEAR(*e.measured, std::sqrt(6 * 0.5625 / reference), 1e-7);
@@ -435,25 +424,25 @@ TEST(Compare, Lightmaps) {
     }
 
     // Sizes must match: the error names both files.
-    writeChannels(a.path / "lightmaps/wall.exr", 4, 1, std::vector<float>(12, 1.0f));
-    EXPECT_NE(errorOf([&] { validate::compareDirectories(a.path, b.path); })
-                  .find((a.path / "lightmaps/wall.exr").string() + " is 4x1 but " +
-                        (b.path / "lightmaps/wall.exr").string() + " is 2x2"),
+    writeChannels(a.path() / "lightmaps/wall.exr", 4, 1, std::vector<float>(12, 1.0f));
+    EXPECT_NE(errorOf([&] { validate::compareDirectories(a.path(), b.path()); })
+                  .find((a.path() / "lightmaps/wall.exr").string() + " is 4x1 but " +
+                        (b.path() / "lightmaps/wall.exr").string() + " is 2x2"),
               std::string::npos);
     // Other colour spaces are refused.
-    writeChannels(a.path / "lightmaps/wall.exr", 2, 2, std::vector<float>(12, 1.0f), {}, true,
+    writeChannels(a.path() / "lightmaps/wall.exr", 2, 2, std::vector<float>(12, 1.0f), {}, true,
                   "acescg");
-    EXPECT_NE(errorOf([&] { validate::compareDirectories(a.path, b.path); })
+    EXPECT_NE(errorOf([&] { validate::compareDirectories(a.path(), b.path()); })
                   .find("different colour spaces"),
               std::string::npos);
     // Every reference lightmap must be in A.
-    fs::remove(a.path / "lightmaps/wall.exr");
-    EXPECT_NE(errorOf([&] { validate::compareDirectories(a.path, b.path); })
-                  .find((a.path / "lightmaps/wall.exr").string() + " does not exist"),
+    fs::remove(a.path() / "lightmaps/wall.exr");
+    EXPECT_NE(errorOf([&] { validate::compareDirectories(a.path(), b.path()); })
+                  .find((a.path() / "lightmaps/wall.exr").string() + " does not exist"),
               std::string::npos);
     // B's lightmaps without texel areas (a solve's) are not a lightmap reference: no block.
-    writeChannels(b.path / "lightmaps/wall.exr", 2, 2, std::vector<float>(12, 1.0f));
-    writeChannels(b.path / "lightmaps/lamp.exr", 1, 1, {10, 10, 10});
+    writeChannels(b.path() / "lightmaps/wall.exr", 2, 2, std::vector<float>(12, 1.0f));
+    writeChannels(b.path() / "lightmaps/lamp.exr", 1, 1, {10, 10, 10});
     b.write("faces.csv", kReference);
-    EXPECT_FALSE(validate::compareDirectories(a.path, b.path).lightmaps.has_value());
+    EXPECT_FALSE(validate::compareDirectories(a.path(), b.path()).lightmaps.has_value());
 }

@@ -26,6 +26,8 @@
 #include "dirclust/io/exr_image.h"
 #include "dirclust/io/lightmap.h"
 #include "dirclust/light.h"
+#include "support/files.h"
+#include "support/temp_dir.h"
 
 using namespace dirclust;
 using dirclust::validate::ReferenceOptions;
@@ -515,29 +517,13 @@ TEST(Reference, CancelledByProgress) {
 
 namespace {
 
-struct CommandResult {
-    int status = -1;
-    std::string output;
-};
+using test::CommandResult;
+using test::readFile;
+using test::TempDir;
 
+/// Runs the dirclust command with `arguments`; the output is stdout and stderr together.
 CommandResult runCommand(const std::string& arguments) {
-    const std::string command = std::string(DIRCLUST_CLI) + " " + arguments + " 2>&1";
-    CommandResult r;
-    FILE* pipe = ::popen(command.c_str(), "r");
-    if (!pipe) return r;
-    char buffer[4096];
-    size_t n;
-    while ((n = std::fread(buffer, 1, sizeof buffer, pipe)) > 0) r.output.append(buffer, n);
-    const int status = ::pclose(pipe);
-    r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    return r;
-}
-
-std::string readText(const std::filesystem::path& path) {
-    std::ifstream in(path, std::ios::binary);
-    std::ostringstream s;
-    s << in.rdbuf();
-    return s.str();
+    return test::runShell(std::string(DIRCLUST_CLI) + " " + arguments + " 2>&1");
 }
 
 }  // namespace
@@ -545,10 +531,8 @@ std::string readText(const std::filesystem::path& path) {
 // `dirclust reference` and `dirclust compare` end to end on the parallel squares.
 TEST(Reference, CommandLine) {
     namespace fs = std::filesystem;
-    const fs::path dir =
-        fs::temp_directory_path() / ("dirclust_reference_cli_" + std::to_string(::getpid()));
-    fs::remove_all(dir);
-    fs::create_directories(dir);
+    const TempDir tmp("reference_cli");
+    const fs::path& dir = tmp.path();
     std::ofstream(dir / "scene.json") << R"({
   "format": "dirclust-scene/1",
   "camera": {"eye": [0.5, 0.5, 0.9], "target": [0.5, 0.5, 0], "up": [0, 1, 0],
@@ -566,9 +550,9 @@ TEST(Reference, CommandLine) {
                    " --samples 4000 --seed 3 --image --spp 2");
     ASSERT_EQ(run.status, 0) << run.output;
     EXPECT_EQ(run.output, "");  // quiet
-    const std::string faces = readText(out / "faces.csv");
+    const std::string faces = readFile(out / "faces.csv");
     EXPECT_EQ(faces.substr(0, faces.find('\n')), "object,face,area,r,g,b,se_r,se_g,se_b");
-    const nlohmann::json report = nlohmann::json::parse(readText(out / "report.json"));
+    const nlohmann::json report = nlohmann::json::parse(readFile(out / "report.json"));
     EXPECT_EQ(report["method"], "monte-carlo");
     EXPECT_EQ(report["samples"], 4000);
     EXPECT_EQ(report["seed"], 3);
@@ -597,7 +581,6 @@ TEST(Reference, CommandLine) {
     EXPECT_EQ(bad.status, 1);
     EXPECT_NE(bad.output.find("--samples = '1' is below 2"), std::string::npos) << bad.output;
     EXPECT_FALSE(fs::exists(dir / "bad"));
-    fs::remove_all(dir);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -765,9 +748,8 @@ constexpr const char* kParallelSquaresScene = R"({
 // byte-identical when run twice, and compared by `dirclust compare` with two references.
 TEST(Reference, LightmapCommandLine) {
     namespace fs = std::filesystem;
-    const fs::path dir =
-        fs::temp_directory_path() / ("dirclust_reference_lightmaps_" + std::to_string(::getpid()));
-    fs::remove_all(dir);
+    const TempDir tmp("reference_lightmaps");
+    const fs::path& dir = tmp.path();
     fs::create_directories(dir / "empty");
     std::ofstream(dir / "scene.json") << kParallelSquaresScene;
     const std::string solve = (dir / "solve").string();
@@ -797,13 +779,13 @@ TEST(Reference, LightmapCommandLine) {
                                             (dir / "ref2").string());
     ASSERT_EQ(second.status, 0) << second.output;
     for (const char* name : {"emitter.exr", "receiver.exr"})
-        EXPECT_EQ(readText(dir / "ref1/lightmaps" / name),
-                  readText(dir / "ref1again/lightmaps" / name))
+        EXPECT_EQ(readFile(dir / "ref1/lightmaps" / name),
+                  readFile(dir / "ref1again/lightmaps" / name))
             << name;
-    EXPECT_NE(readText(dir / "ref1/lightmaps/receiver.exr"),
-              readText(dir / "ref2/lightmaps/receiver.exr"));
+    EXPECT_NE(readFile(dir / "ref1/lightmaps/receiver.exr"),
+              readFile(dir / "ref2/lightmaps/receiver.exr"));
 
-    const nlohmann::json report = nlohmann::json::parse(readText(dir / "ref1/report.json"));
+    const nlohmann::json report = nlohmann::json::parse(readFile(dir / "ref1/report.json"));
     EXPECT_EQ(report["method"], "reference-lightmaps");
     EXPECT_EQ(report["samples_per_texel"], 64);
     EXPECT_EQ(report["seed"], 1);
@@ -868,7 +850,6 @@ TEST(Reference, LightmapCommandLine) {
     EXPECT_NE(alone.output.find("--samples-per-texel needs --lightmaps"), std::string::npos)
         << alone.output;
     EXPECT_FALSE(fs::exists(dir / "bad"));
-    fs::remove_all(dir);
 }
 
 // The atlas (solve's default layout): the reference traces each object's rectangle at the
@@ -878,9 +859,8 @@ TEST(Reference, LightmapCommandLine) {
 // paths per texel on both sides).
 TEST(Reference, LightmapsOfAnAtlasAreComparedObjectByObject) {
     namespace fs = std::filesystem;
-    const fs::path dir = fs::temp_directory_path() / ("dirclust_reference_atlas_" + std::to_string(::getpid()));
-    fs::remove_all(dir);
-    fs::create_directories(dir);
+    const TempDir tmp("reference_atlas");
+    const fs::path& dir = tmp.path();
     std::ofstream(dir / "scene.json") << kParallelSquaresScene;
     const std::string solve = (dir / "solve").string();
     const CommandResult solved = runCommand("-q solve " + (dir / "scene.json").string() + " --out " + solve +
@@ -889,7 +869,7 @@ TEST(Reference, LightmapsOfAnAtlasAreComparedObjectByObject) {
     ASSERT_TRUE(fs::exists(dir / "solve/lightmaps/atlas.json"));
     ASSERT_TRUE(fs::exists(dir / "solve/lightmaps/atlas0.exr"));
     EXPECT_FALSE(fs::exists(dir / "solve/lightmaps/atlas0.png"));
-    const nlohmann::json solveReport = nlohmann::json::parse(readText(dir / "solve/report.json"));
+    const nlohmann::json solveReport = nlohmann::json::parse(readFile(dir / "solve/report.json"));
     EXPECT_EQ(solveReport["lightmaps"]["layout"], "atlas");
     EXPECT_EQ(solveReport["lightmaps"]["pages"], 1);
     EXPECT_EQ(solveReport["lightmaps"]["charts"], 2);
@@ -900,7 +880,7 @@ TEST(Reference, LightmapsOfAnAtlasAreComparedObjectByObject) {
                                            seed + " --out " + (dir / run).string());
         ASSERT_EQ(r.status, 0) << r.output;
     }
-    const nlohmann::json report = nlohmann::json::parse(readText(dir / "ref1/report.json"));
+    const nlohmann::json report = nlohmann::json::parse(readFile(dir / "ref1/report.json"));
     EXPECT_EQ(report["lightmaps"]["layout"], "atlas");
     ASSERT_EQ(report["objects"].size(), 2u);
     EXPECT_EQ(report["objects"][1]["index"], 1);
@@ -912,5 +892,4 @@ TEST(Reference, LightmapsOfAnAtlasAreComparedObjectByObject) {
     EXPECT_EQ(lightmaps["texels"].get<size_t>(), report["texels"].get<size_t>());
     const double error = lightmaps["all_but_emitters"]["rel_rms_noise_removed"].get<double>();
     EXPECT_LT(error, 0.05) << compared.output;
-    fs::remove_all(dir);
 }

@@ -23,6 +23,8 @@
 #include <vector>
 
 #include "dirclust/error.h"
+#include "support/files.h"
+#include "support/temp_dir.h"
 
 using namespace dirclust;
 using namespace dirclust::validate;
@@ -30,44 +32,17 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct TempDir {
-    fs::path path;
-    explicit TempDir(const std::string& name)
-        : path(fs::temp_directory_path() /
-               ("dirclust_validate_" + name + "_" + std::to_string(::getpid()))) {
-        fs::remove_all(path);
-        fs::create_directories(path);
-    }
-    ~TempDir() { fs::remove_all(path); }
-};
+using test::TempDir;
 
-struct CommandResult {
-    int status = -1;
-    std::string output;
-};
+using test::CommandResult;
+using test::readFile;
 
-CommandResult run(const std::string& command) {
-    CommandResult r;
-    FILE* pipe = ::popen((command + " 2>&1").c_str(), "r");
-    if (!pipe) return r;
-    char buffer[4096];
-    size_t n = 0;
-    while ((n = std::fread(buffer, 1, sizeof buffer, pipe)) > 0) r.output.append(buffer, n);
-    const int status = ::pclose(pipe);
-    r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    return r;
-}
+/// Runs a shell command; its output is stdout and stderr together.
+CommandResult run(const std::string& command) { return test::runShell(command + " 2>&1"); }
 
 std::string cli() { return DIRCLUST_CLI; }
 std::string example(const std::string& name) {
     return std::string(DIRCLUST_SOURCE_DIR) + "/examples/" + name + "/scene.json";
-}
-
-std::string readFile(const fs::path& file) {
-    std::ifstream in(file, std::ios::binary);
-    std::ostringstream s;
-    s << in.rdbuf();
-    return s.str();
 }
 
 bool onPath(const std::string& name) {
@@ -360,62 +335,62 @@ TEST(Stability, CaseListAndUnknownName) {
 TEST(Stability, CommandExitStatusAndReport) {
     TempDir dir("stability_cli");
     const CommandResult r =
-        run(cli() + " validate --stability --quick -q --out " + dir.path.string());
-    const nlohmann::json j = nlohmann::json::parse(readFile(dir.path / "validation.json"));
+        run(cli() + " validate --stability --quick -q --out " + dir.path().string());
+    const nlohmann::json j = nlohmann::json::parse(readFile(dir.path() / "validation.json"));
     ASSERT_TRUE(j["stability"].is_object()) << r.output;
     const bool passed = j["stability"]["passed"].get<bool>();
     EXPECT_EQ(r.status, passed ? 0 : 1) << r.output;
     if (!passed) {
         EXPECT_NE(r.output.find("case(s) failed"), std::string::npos) << r.output;
     }
-    EXPECT_TRUE(fs::exists(dir.path / "stability.json"));
-    EXPECT_TRUE(fs::exists(dir.path / "report.html"));
+    EXPECT_TRUE(fs::exists(dir.path() / "stability.json"));
+    EXPECT_TRUE(fs::exists(dir.path() / "report.html"));
     // Every case's scene is written for reruns with `dirclust solve`.
     for (const auto& c : j["stability"]["cases"]) {
         ASSERT_FALSE(c["scenes"].empty()) << c["name"];
         for (const auto& s : c["scenes"])
-            EXPECT_TRUE(fs::exists(dir.path / s.get<std::string>())) << s;
+            EXPECT_TRUE(fs::exists(dir.path() / s.get<std::string>())) << s;
     }
-    const std::string scene = (dir.path / "stability/furnace-rho-0.99.json").string();
+    const std::string scene = (dir.path() / "stability/furnace-rho-0.99.json").string();
     const CommandResult solve =
-        run(cli() + " solve " + scene + " -q --out " + (dir.path / "rerun").string());
+        run(cli() + " solve " + scene + " -q --out " + (dir.path() / "rerun").string());
     EXPECT_EQ(solve.status, 0) << solve.output;
 }
 
 TEST(Validate, UserErrorsNameTheProblem) {
     TempDir dir("errors");
-    CommandResult r = run(cli() + " validate --out " + dir.path.string());
+    CommandResult r = run(cli() + " validate --out " + dir.path().string());
     EXPECT_EQ(r.status, 1);
     EXPECT_NE(r.output.find("give a SCENE"), std::string::npos) << r.output;
-    r = run(cli() + " validate " + (dir.path / "missing.json").string() + " --out " +
-            (dir.path / "o").string());
+    r = run(cli() + " validate " + (dir.path() / "missing.json").string() + " --out " +
+            (dir.path() / "o").string());
     EXPECT_EQ(r.status, 1);
     EXPECT_NE(r.output.find("missing.json: no such scene file"), std::string::npos) << r.output;
-    EXPECT_FALSE(fs::exists(dir.path / "o" / "validation.json"));
+    EXPECT_FALSE(fs::exists(dir.path() / "o" / "validation.json"));
     r = run(cli() + " validate " + example("cornell-box") + " --eps-list 1e-2,abc --out " +
-            (dir.path / "o").string());
+            (dir.path() / "o").string());
     EXPECT_EQ(r.status, 1);
     EXPECT_NE(r.output.find("--eps-list value 'abc' is not a finite number"), std::string::npos)
         << r.output;
     r = run(cli() + " validate " + example("cornell-box") + " --orders 2,17 --out " +
-            (dir.path / "o").string());
+            (dir.path() / "o").string());
     EXPECT_EQ(r.status, 1);
     EXPECT_NE(r.output.find("--orders value '17' is above 16"), std::string::npos) << r.output;
     r = run(cli() + " validate " + example("cornell-box") + " --width 64 --out " +
-            (dir.path / "o").string());
+            (dir.path() / "o").string());
     EXPECT_EQ(r.status, 1);
     EXPECT_NE(r.output.find("both --width and --height"), std::string::npos) << r.output;
 }
 
 TEST(Validate, QuickRunWritesReportCsvAndPlots) {
     TempDir dir("quick");
-    const CommandResult r = quickValidate(dir.path, "-q --no-povray");
+    const CommandResult r = quickValidate(dir.path(), "-q --no-povray");
     ASSERT_EQ(r.status, 0) << r.output;
     for (const char* f :
          {"validation.json", "sweep.csv", "reference_convergence.csv", "image_convergence.csv",
           "report.html", "reference/faces.csv", "images/reference.png", "images/solver.png"})
-        EXPECT_TRUE(fs::exists(dir.path / f)) << f;
-    const nlohmann::json j = nlohmann::json::parse(readFile(dir.path / "validation.json"));
+        EXPECT_TRUE(fs::exists(dir.path() / f)) << f;
+    const nlohmann::json j = nlohmann::json::parse(readFile(dir.path() / "validation.json"));
     EXPECT_EQ(j["format"], "dirclust-validation/1");
     EXPECT_EQ(j["input"]["polygons"], 16);
     // quick: ε 1e-1, 1e-2, 1e-3; directional L = 0, 2, directional with the stored gather,
@@ -454,7 +429,7 @@ TEST(Validate, QuickRunWritesReportCsvAndPlots) {
     EXPECT_FALSE(j["povray"]["available"].get<bool>());
     EXPECT_NE(j["povray"]["reason"].get<std::string>().find("--no-povray"), std::string::npos);
     // CSV: header + one line per sweep row.
-    std::istringstream sweep(readFile(dir.path / "sweep.csv"));
+    std::istringstream sweep(readFile(dir.path() / "sweep.csv"));
     std::string line;
     int lines = 0;
     while (std::getline(sweep, line)) ++lines;
@@ -462,22 +437,22 @@ TEST(Validate, QuickRunWritesReportCsvAndPlots) {
     if (onPath("gnuplot")) {
         for (const char* f : {"plots/error_vs_time.png", "plots/image_error_vs_time.png",
                               "plots/links_vs_epsilon.png"}) {
-            const Png png = parsePng(readFile(dir.path / f));
+            const Png png = parsePng(readFile(dir.path() / f));
             EXPECT_TRUE(png.valid) << f << ": " << png.why;
         }
     } else {
-        EXPECT_FALSE(fs::exists(dir.path / "plots/error_vs_time.png"));
+        EXPECT_FALSE(fs::exists(dir.path() / "plots/error_vs_time.png"));
     }
     // The simple example's camera sees only back faces: images are reported unavailable.
     TempDir simple("simple");
     const CommandResult s = run(cli() + " validate " + example("simple") +
                                 " --quick -q --no-povray --eps-list 1e-2 --orders 2 "
                                 "--mc-samples 16,64 --out " +
-                                simple.path.string());
+                                simple.path().string());
     ASSERT_EQ(s.status, 0) << s.output;
-    const nlohmann::json js = nlohmann::json::parse(readFile(simple.path / "validation.json"));
+    const nlohmann::json js = nlohmann::json::parse(readFile(simple.path() / "validation.json"));
     EXPECT_EQ(js["input"]["polygons"], 13);
-    EXPECT_TRUE(fs::exists(simple.path / "report.html"));
+    EXPECT_TRUE(fs::exists(simple.path() / "report.html"));
     if (!js["images"]["available"].get<bool>()) {
         EXPECT_NE(js["images"]["reason"].get<std::string>().find("black"), std::string::npos)
             << js["images"];
@@ -490,9 +465,9 @@ TEST(Validate, PovrayCrossCheck) {
     TempDir dir("povray");
     // 64×64, low radiosity settings (--quick), few solver points.
     const CommandResult r = quickValidate(
-        dir.path, "-q --eps-list 1e-3 --orders 2 --mc-samples 16,64 --samples 4096 --spp 64");
+        dir.path(), "-q --eps-list 1e-3 --orders 2 --mc-samples 16,64 --samples 4096 --spp 64");
     ASSERT_EQ(r.status, 0) << r.output;
-    const nlohmann::json j = nlohmann::json::parse(readFile(dir.path / "validation.json"));
+    const nlohmann::json j = nlohmann::json::parse(readFile(dir.path() / "validation.json"));
     ASSERT_TRUE(j["povray"]["available"].get<bool>()) << j["povray"];
     std::map<std::string, nlohmann::json> runs;
     for (const auto& p : j["povray"]["runs"]) runs[p["name"]] = p;
@@ -500,8 +475,8 @@ TEST(Validate, PovrayCrossCheck) {
     for (const auto& [name, p] : runs) {
         ASSERT_TRUE(p["ran"].get<bool>()) << name << ": " << p["status"];
         EXPECT_GT(p["seconds"].get<double>(), 0) << name;
-        EXPECT_TRUE(fs::exists(dir.path / p["file"].get<std::string>())) << name;
-        EXPECT_TRUE(fs::exists(dir.path / p["image"].get<std::string>())) << name;
+        EXPECT_TRUE(fs::exists(dir.path() / p["file"].get<std::string>())) << name;
+        EXPECT_TRUE(fs::exists(dir.path() / p["image"].get<std::string>())) << name;
     }
     // scene.pov is the solution itself, textured with its gathered atlas pages: POV-Ray's
     // render of it matches the solver's gathered render up to rasterisation (bilinear texels
@@ -521,11 +496,11 @@ TEST(Validate, ReportRendersWithItsImagesInChromium) {
             << " is missing: install Debian's chromium (scripts/setup.sh) to run this check";
     TempDir dir("chromium");
     const CommandResult r = quickValidate(
-        dir.path,
+        dir.path(),
         "-q --no-povray --eps-list 1e-2,1e-3 --orders 2 --mc-samples 16,64 --samples 4096 "
         "--spp 32");
     ASSERT_EQ(r.status, 0) << r.output;
-    const fs::path html = dir.path / "report.html";
+    const fs::path html = dir.path() / "report.html";
     const std::string text = readFile(html);
     EXPECT_EQ(text.find("<script"), std::string::npos) << "the report needs no JavaScript";
     EXPECT_EQ(text.find("src=\"http"), std::string::npos) << "no external resources";
@@ -534,7 +509,7 @@ TEST(Validate, ReportRendersWithItsImagesInChromium) {
         " --headless --no-sandbox --disable-gpu --disable-quic --no-first-run "
         "--disable-background-networking --disable-component-update --disable-sync "
         "--user-data-dir=" +
-        (dir.path / "profile").string();
+        (dir.path() / "profile").string();
     // The DOM Chromium built: every <img> a data: URI holding a well-formed PNG.
     const CommandResult dom = run(chromium + flags + " --dump-dom file://" +
                                   fs::absolute(html).string() + " 2>/dev/null");
@@ -560,7 +535,7 @@ TEST(Validate, ReportRendersWithItsImagesInChromium) {
     // The page as drawn: a screenshot tall enough for the whole report. Rendered images add
     // thousands of distinct, saturated colours (the red and green walls, the plot lines);
     // text and table borders alone give a few hundred greys.
-    const fs::path shot = dir.path / "shot.png";
+    const fs::path shot = dir.path() / "shot.png";
     const CommandResult s =
         run(chromium + flags + " --hide-scrollbars --window-size=1200,5000 --screenshot=" +
             shot.string() + " file://" + fs::absolute(html).string());
