@@ -36,6 +36,7 @@
 #include <unordered_map>
 
 #include "dirclust/error.h"
+#include "dirclust/union_find.h"
 #include "subdivision_internal.h"
 
 namespace dirclust::io {
@@ -84,15 +85,7 @@ struct EdgeUse {
     int count = 0;
 };
 
-struct UnionFind {
-    std::vector<uint32_t> parent;
-    explicit UnionFind(size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0u); }
-    uint32_t find(uint32_t x) {
-        while (parent[x] != x) x = parent[x] = parent[parent[x]];
-        return x;
-    }
-    void unite(uint32_t a, uint32_t b) { parent[find(a)] = find(b); }
-};
+using dirclust::detail::UnionFind;
 
 std::string faceWhere(const std::string& where, size_t f) {
     return where + ": face " + std::to_string(f);

@@ -2,10 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numeric>
 #include <unordered_map>
 
 #include "dirclust/error.h"
+#include "dirclust/union_find.h"
 
 namespace dirclust {
 
@@ -104,15 +104,7 @@ constexpr double kTriPoints[7][3] = {{1.0 / 3, 1.0 / 3, 0.225},
                                      {kTriB, kTriB, kTriW1}, {kTriA, kTriB, kTriW1}, {kTriB, kTriA, kTriW1},
                                      {kTriD, kTriD, kTriW2}, {kTriC, kTriD, kTriW2}, {kTriD, kTriC, kTriW2}};
 
-struct UnionFind {
-    std::vector<uint32_t> parent;
-    explicit UnionFind(size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0u); }
-    uint32_t find(uint32_t x) {
-        while (parent[x] != x) x = parent[x] = parent[parent[x]];
-        return x;
-    }
-    void unite(uint32_t a, uint32_t b) { parent[find(a)] = find(b); }
-};
+using detail::UnionFind;
 
 struct CellKey {
     int64_t x, y, z;
