@@ -11,8 +11,8 @@
 #include "dirclust/brdf.h"
 #include "dirclust/error.h"
 #include "dirclust/form_factor.h"
+#include "dirclust/hash.h"
 #include "dirclust/light.h"
-#include "hash.h"
 #include "surface_rays.h"
 
 namespace dirclust {

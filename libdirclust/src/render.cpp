@@ -11,7 +11,7 @@
 
 #include "dirclust/error.h"
 #include "dirclust/final_gather.h"
-#include "hash.h"
+#include "dirclust/hash.h"
 #include "surface_rays.h"
 
 namespace dirclust {

@@ -14,6 +14,7 @@
 
 #include "dirclust/brdf.h"
 #include "dirclust/error.h"
+#include "dirclust/hash.h"
 #include "dirclust/light.h"
 
 namespace dirclust::validate {
@@ -25,32 +26,18 @@ namespace {
 // its own SplitMix64 stream, keyed by hashing its identity, so results depend on nothing
 // but the seed (not on threads, scheduling or the time budget's round boundaries).
 
-uint64_t mix64(uint64_t z) {  // SplitMix64 finaliser (a bijection)
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-}
+using detail::mix64;
 
 uint64_t streamKey(uint64_t seed, uint64_t domain, uint64_t a, uint64_t b, uint64_t c) {
-    uint64_t h = mix64(seed + 0x9E3779B97F4A7C15ull);
+    uint64_t h = detail::splitmix64(seed);
     h = mix64(h ^ (domain * 0xD6E8FEB86659FD93ull));
     h = mix64(h ^ (a + 0x632BE59BD9B4E019ull));
     h = mix64(h ^ (b + 0x8CB92BA72F3D8DD7ull));
     return mix64(h ^ (c + 0x2545F4914F6CDD1Dull));
 }
 
-class Rng {
-public:
-    explicit Rng(uint64_t key) : m_state(key) {}
-    /// Uniform in [0,1) with 53 random bits.
-    double uniform() {
-        m_state += 0x9E3779B97F4A7C15ull;
-        return double(mix64(m_state) >> 11) * 0x1.0p-53;
-    }
-
-private:
-    uint64_t m_state;
-};
+/// A stream started at its key; uniform() gives numbers in [0,1) with 53 random bits.
+using Rng = detail::SplitMix64;
 
 constexpr uint64_t kDomainPolygon = 1;
 constexpr uint64_t kDomainPixel = 2;
