@@ -180,6 +180,8 @@ TEST(BadInput, DirectoryGivenAsSceneFile) {
     expectRefused(tmp / "folder.json", {(tmp / "folder.json").string() + ": cannot open (is a directory, not a file)"});
 }
 
+// As root (how CI runs) the mode binds no one, so these two run dirclust as nobody
+// (runCliUnprivileged); every file they use is in the test's own directory.
 TEST(BadInput, UnreadableSceneAndMeshFiles) {
     TempDir tmp;
     fs::copy_file(kBad / "good.json", tmp / "scene.json");
@@ -188,11 +190,18 @@ TEST(BadInput, UnreadableSceneAndMeshFiles) {
                                         "objects": [{"material": "lamp", "mesh": "part.obj"}]})");
     ::chmod((tmp / "scene.json").c_str(), 0);
     ::chmod((tmp / "part.obj").c_str(), 0);
-    if (std::ifstream(tmp / "scene.json").is_open())
-        GTEST_SKIP() << "chmod 000 does not stop this user from reading (running as root, uid " << ::geteuid()
-                     << "): the unreadable-file case cannot be set up here";
-    expectRefused(tmp / "scene.json", {"scene.json: cannot open"});
-    expectRefused(tmp / "uses_mesh.json", {"uses_mesh.json: objects[0].mesh: ", "part.obj", "cannot open"});
+    if (::geteuid() != 0 && std::ifstream(tmp / "scene.json").is_open())
+        GTEST_SKIP() << "chmod 000 does not stop this user (uid " << ::geteuid()
+                     << ") from reading: the unreadable-file case cannot be set up here";
+    const std::pair<std::string, std::vector<std::string>> cases[] = {
+        {"scene.json", {"scene.json: cannot open"}},
+        {"uses_mesh.json", {"uses_mesh.json: objects[0].mesh: ", "part.obj", "cannot open"}}};
+    for (const auto& [scene, substrings] : cases) {
+        SCOPED_TRACE(scene);
+        const fs::path out = tmp / ("out_" + scene);
+        expectRefusedRun(runCliUnprivileged({"solve", (tmp / scene).string(), "--out", out.string(), "--quiet"}, tmp),
+                         substrings, out);
+    }
 }
 
 // ---- no emitter: a warning and a zero solution ---------------------------------------
@@ -340,11 +349,14 @@ TEST(BadInput, UnwritableOutputIsReportedBeforeTheSolve) {
 
 TEST(BadInput, ReadOnlyOutputDirectoryIsReportedBeforeTheSolve) {
     TempDir tmp;
+    fs::copy_file(kBad / "good.json", tmp / "good.json");
     fs::create_directory(tmp / "readonly");
     ::chmod((tmp / "readonly").c_str(), 0555);
-    if (::access((tmp / "readonly").c_str(), W_OK) == 0)
-        GTEST_SKIP() << "a 0555 directory is writable for this user (root): read-only case skipped";
-    const RunResult r = runCli({"solve", (kBad / "good.json").string(), "--out", (tmp / "readonly" / "out").string()});
+    if (::geteuid() != 0 && ::access((tmp / "readonly").c_str(), W_OK) == 0)
+        GTEST_SKIP() << "a 0555 directory is writable for this user (uid " << ::geteuid() << "): read-only case skipped";
+    // As root, run as nobody (see UnreadableSceneAndMeshFiles).
+    const RunResult r =
+        runCliUnprivileged({"solve", (tmp / "good.json").string(), "--out", (tmp / "readonly" / "out").string()}, tmp);
     EXPECT_EQ(r.exitStatus, 1) << r.describe();
     EXPECT_NE(r.err.find("readonly"), std::string::npos) << r.describe();
     EXPECT_EQ(r.err.find("refine"), std::string::npos) << r.describe();

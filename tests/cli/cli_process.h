@@ -1,15 +1,19 @@
 // Running the dirclust binary from tests: fork + exec with stdout and stderr captured to
 // files (no pipes, so a chatty child can never block on a full pipe), an exit status, and
-// a deadline after which the child is killed and the test fails instead of hanging.
+// a deadline after which the child is killed and the test fails instead of hanging; and
+// running it as an unprivileged user when the tests run as root.
 #pragma once
 
 #include <fcntl.h>
+#include <grp.h>
+#include <pwd.h>
 #include <signal.h>
 #include <stdlib.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -20,6 +24,7 @@
 #include <stdexcept>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "support/files.h"
@@ -91,15 +96,26 @@ struct RunResult {
     }
 };
 
+/// How the dirclust process is started: the binary (DIRCLUST_CLI when empty), a command
+/// that runs it (e.g. setpriv and its options; none when empty), and environment variables
+/// set for it.
+struct Launch {
+    std::vector<std::string> prefix;
+    std::string program;
+    std::vector<std::pair<std::string, std::string>> environment;
+};
+
 /// A running dirclust process: start it, optionally signal it, then wait.
 class CliProcess {
 public:
-    explicit CliProcess(const std::vector<std::string>& args, const fs::path& captureDir = {}) {
+    explicit CliProcess(const std::vector<std::string>& args, const fs::path& captureDir = {},
+                        const Launch& launch = {}) {
         m_capture = captureDir.empty() ? fs::temp_directory_path() : captureDir;
         const std::string stem = "dirclust_run_" + std::to_string(::getpid()) + "_" + std::to_string(counter()++);
         m_outPath = m_capture / (stem + ".out");
         m_errPath = m_capture / (stem + ".err");
-        std::vector<std::string> argvStrings{DIRCLUST_CLI};
+        std::vector<std::string> argvStrings = launch.prefix;
+        argvStrings.push_back(launch.program.empty() ? std::string(DIRCLUST_CLI) : launch.program);
         argvStrings.insert(argvStrings.end(), args.begin(), args.end());
         std::vector<char*> argv;
         for (std::string& a : argvStrings) argv.push_back(a.data());
@@ -122,6 +138,7 @@ public:
             ::dup2(in, 0);
             ::dup2(out, 1);
             ::dup2(err, 2);
+            for (const auto& [name, value] : launch.environment) ::setenv(name.c_str(), value.c_str(), 1);
             ::execv(argv[0], argv.data());
             _exit(127);
         }
@@ -200,6 +217,44 @@ private:
 /// Runs dirclust with `args` to completion (killed after `timeoutSeconds`).
 inline RunResult runCli(const std::vector<std::string>& args, double timeoutSeconds = 120) {
     CliProcess p(args);
+    return p.wait(timeoutSeconds);
+}
+
+/// Runs dirclust with `args` as a user without privileges, so that file permissions bind it
+/// as they bind any user: as this process when it is not root, and through `setpriv` as
+/// nobody (its group, no supplementary groups) when it is, as under CI. The build tree may
+/// lie below a folder nobody cannot enter, so the binary, and a LeakSanitizer suppressions
+/// file that $LSAN_OPTIONS names, are then copied into `dir`, which is opened to everyone
+/// (read, write, enter); what the run reads must be in `dir` as well. Throws
+/// std::runtime_error when root cannot drop its privileges (no setpriv, no user nobody).
+inline RunResult runCliUnprivileged(const std::vector<std::string>& args, const TempDir& dir,
+                                    double timeoutSeconds = 120) {
+    if (::geteuid() != 0) return runCli(args, timeoutSeconds);
+    const char* const setpriv = "/usr/bin/setpriv";
+    const struct passwd* nobody = ::getpwnam("nobody");
+    if (!nobody || ::access(setpriv, X_OK) != 0)
+        throw std::runtime_error("running as root, and cannot run dirclust as nobody (needs the user nobody and " +
+                                 std::string(setpriv) + ", from util-linux)");
+    fs::permissions(dir.path(), fs::perms::others_all, fs::perm_options::add);
+    const fs::path program = dir / "dirclust";
+    if (!fs::exists(program)) fs::copy_file(DIRCLUST_CLI, program);
+    Launch launch;
+    launch.program = program.string();
+    launch.prefix = {setpriv, "--reuid=" + std::to_string(nobody->pw_uid), "--regid=" + std::to_string(nobody->pw_gid),
+                     "--clear-groups", "--"};
+    if (const char* lsan = std::getenv("LSAN_OPTIONS")) {
+        std::string options = lsan;
+        const std::string key = "suppressions=";
+        const size_t at = options.find(key);
+        if (at != std::string::npos) {
+            const size_t end = std::min(options.find(':', at), options.size());
+            const fs::path copy = dir / "lsan.supp";
+            if (!fs::exists(copy)) fs::copy_file(options.substr(at + key.size(), end - at - key.size()), copy);
+            options.replace(at, end - at, key + copy.string());
+            launch.environment.emplace_back("LSAN_OPTIONS", options);
+        }
+    }
+    CliProcess p(args, {}, launch);
     return p.wait(timeoutSeconds);
 }
 
