@@ -1,6 +1,7 @@
 // Building scenes in code: materials, quads split into grids, boxes, and the area-averaged
-// radiosity of a named object in a solution. Used by the tests and by the stability cases
-// of `dirclust validate`, whose scenes have closed-form answers.
+// radiosity of a named object in a solution. For programs that make their scenes without a
+// file (examples/embed), the stability cases of `dirclust validate` (scenes with closed-form
+// answers), and the tests.
 #pragma once
 
 #include <cmath>
