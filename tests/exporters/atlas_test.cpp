@@ -337,7 +337,7 @@ TEST(Atlas, BadManifestsAreErrorsNamingTheKey) {
 // with a dirclust::Error; a read manifest's rectangles lie inside their pages.
 TEST(Atlas, ManifestFuzzCorpusReplays) {
     std::vector<fs::path> inputs;
-    for (const fs::path dir : {fs::path(DIRCLUST_SOURCE_DIR) / "fuzz/corpus/fuzz_atlas_manifest",
+    for (const fs::path& dir : {fs::path(DIRCLUST_SOURCE_DIR) / "fuzz/corpus/fuzz_atlas_manifest",
                                fs::path(DIRCLUST_TEST_DATA_DIR) / "fuzz-regressions"})
         if (fs::is_directory(dir))
             for (const auto& e : fs::directory_iterator(dir))
