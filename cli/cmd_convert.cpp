@@ -17,6 +17,7 @@
 #include "dirclust/io/scene_io.h"
 #include "dirclust/io/scene_json_writer.h"
 #include "dirclust/io/usd.h"
+#include "dirclust/io/usd_writer.h"
 #include "dirclust/log.h"
 
 namespace dirclust::cli {

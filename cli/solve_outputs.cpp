@@ -14,11 +14,10 @@
 #include "dirclust/io/ply.h"
 #include "dirclust/io/pov.h"
 #include "dirclust/io/solution_io.h"
-#include "dirclust/io/usd.h"
+#include "dirclust/io/usd_writer.h"
 #include "dirclust/reconstruct.h"
 #include "dirclust/render.h"
 #include "render_image.h"
-#include "usd_lightmaps.h"
 
 namespace dirclust::cli {
 
@@ -121,7 +120,7 @@ ExportSummary writeSolveOutputs(const io::OutputStage& stage, const Scene& scene
         [&] { io::writePly(stage.path("scene.ply"), scene, shown, plyOptions, sharePly ? &field : nullptr); },
         [&] {
             const io::UsdExtras usdExtras =
-                usdLightmapExtras(scene, shown, options.lightmaps, bindings,
+                io::usdLightmapExtras(scene, shown, options.lightmaps, bindings,
                                   sameReconstruct(fieldOptions, options.lightmaps.reconstruct) ? &field : nullptr);
             stage.writeText("scene.usda", io::writeUsda(scene, &usdExtras));
         },

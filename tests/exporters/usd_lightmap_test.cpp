@@ -11,12 +11,12 @@
 #include <map>
 #include <string>
 
-#include "../../cli/usd_lightmaps.h"
 #include "dirclust/error.h"
 #include "dirclust/io/lightmap.h"
 #include "dirclust/io/output_stage.h"
 #include "dirclust/io/subdivision.h"
 #include "dirclust/io/usd.h"
+#include "dirclust/io/usd_writer.h"
 #include "dirclust/io/vertex_radiance.h"
 #include "dirclust/solver.h"
 #include "solution_fixtures.h"
@@ -96,7 +96,7 @@ TEST(UsdLightmaps, WritesTextureNetworkStAndDisplayColor) {
     for (size_t o = 0; o < room.scene.objects.size(); ++o)
         files.push_back("lightmaps/" + lightmapFileStems(room.scene)[o] + ".exr");
     const UsdExtras extras =
-        cli::usdLightmapExtras(room.scene, room.solution, options, lightmapBindings(room.scene, options, files, {}));
+        usdLightmapExtras(room.scene, room.solution, options, lightmapBindings(room.scene, options, files, {}));
     const std::string text = writeUsda(room.scene, &extras);
     for (const char* expected :
          {"def Scope \"Lightmaps\"", "uniform token info:id = \"UsdUVTexture\"",
@@ -115,7 +115,7 @@ TEST(UsdLightmaps, WritesTextureNetworkStAndDisplayColor) {
     EXPECT_EQ(plain.find("displayColor"), std::string::npos);
     // An object whose lightmap was not written binds its physical material.
     const UsdExtras some =
-        cli::usdLightmapExtras(room.scene, room.solution, options, lightmapBindings(room.scene, options, {files[0]}, {}));
+        usdLightmapExtras(room.scene, room.solution, options, lightmapBindings(room.scene, options, {files[0]}, {}));
     const std::string partial = writeUsda(room.scene, &some);
     EXPECT_NE(partial.find("rel material:binding = </World/Lightmaps/floor>"), std::string::npos);
     EXPECT_NE(partial.find("rel material:binding = </World/Looks/red>"), std::string::npos);
@@ -235,7 +235,7 @@ TEST(UsdLightmaps, ThreeJsFindsEveryLightmapOfASolvedScene) {
     LightmapStats stats;
     const std::vector<std::string> lightmaps = writeLightmaps(stage, scene, solution, options, nullptr, nullptr, &stats);
     const UsdExtras extras =
-        cli::usdLightmapExtras(scene, solution, options, lightmapBindings(scene, options, lightmaps, stats.layout));
+        usdLightmapExtras(scene, solution, options, lightmapBindings(scene, options, lightmaps, stats.layout));
     stage.writeText("scene.usda", writeUsda(scene, &extras));
     stage.commit();
     ASSERT_EQ(lightmaps, (std::vector<std::string>{"lightmaps/atlas0.exr", "lightmaps/atlas.json"}));

@@ -30,7 +30,8 @@
 #include <sstream>
 
 #include "dirclust/error.h"
-#include "dirclust/io/usd.h"
+#include "dirclust/io/usd_writer.h"
+#include "dirclust/io/vertex_radiance.h"
 
 namespace dirclust::io {
 namespace {
@@ -462,6 +463,21 @@ std::string writeUsda(const Scene& scene, const UsdExtras* extras) {
     if (scene.camera) writeCamera(out, *scene.camera, "camera");
     out << "}\n";
     return out.str();
+}
+
+UsdExtras usdLightmapExtras(const Scene& scene, const Solution& solution, const LightmapOptions& options,
+                            std::vector<LightmapBinding> bindings, const RadiosityField* field) {
+    UsdExtras extras;
+    extras.objects.resize(scene.objects.size());
+    std::vector<std::vector<Rgb>> colors = vertexRadiance(scene, solution, options.reconstruct, field);
+    bindings.resize(scene.objects.size());
+    for (uint32_t o = 0; o < scene.objects.size(); ++o) {
+        UsdObjectExtras& e = extras.objects[o];
+        e.vertexColors = std::move(colors[o]);
+        e.lightmapFile = std::move(bindings[o].file);
+        e.faceUvs = std::move(bindings[o].faceUvs);
+    }
+    return extras;
 }
 
 }  // namespace dirclust::io

@@ -18,6 +18,7 @@
 
 #include "dirclust/io/subdivision.h"
 #include "dirclust/io/usd.h"
+#include "dirclust/io/usd_writer.h"
 #include "support/files.h"
 #include "support/temp_dir.h"
 
