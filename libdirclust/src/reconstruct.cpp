@@ -205,16 +205,13 @@ ElementField::ElementField(const Scene& scene, const Solution& solution,
     for (size_t o = 0; o < scene.objects.size(); ++o) {
         const std::vector<uint32_t>& elems = objectElements[o];
         if (elems.empty()) continue;
-        Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
+        Bounds3 box;
         double areaSum = 0;
         for (uint32_t i : elems) {
-            for (int k = 0; k < m_counts[i]; ++k) {
-                lo = vmin(lo, m_corners[i][k]);
-                hi = vmax(hi, m_corners[i][k]);
-            }
+            for (int k = 0; k < m_counts[i]; ++k) box.extend(m_corners[i][k]);
             areaSum += solution.elements[i].area;
         }
-        const double extent = std::max(length(hi - lo), 1e-300);
+        const double extent = std::max(length(box.hi - box.lo), 1e-300);
         const double tol = 1e-7 * extent;
 
         // 1. Weld corners into vertices.

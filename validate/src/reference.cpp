@@ -200,16 +200,11 @@ uint32_t inputPolygon(const Object& object, size_t f) {
 
 Geometry buildGeometry(const Scene& scene) {
     Geometry g;
-    Vec3 lo{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(),
-            std::numeric_limits<double>::infinity()};
-    Vec3 hi = -lo;
+    Bounds3 box;
     for (const Object& object : scene.objects)
         for (const Face& face : surfaceFaces(object))
-            for (int k = 0; k < face.count; ++k) {
-                lo = vmin(lo, object.positions[face.v[k]]);
-                hi = vmax(hi, object.positions[face.v[k]]);
-            }
-    if (!(lo.x <= hi.x)) lo = hi = Vec3{};
+            for (int k = 0; k < face.count; ++k) box.extend(object.positions[face.v[k]]);
+    const Vec3 lo = box.empty() ? Vec3{} : box.lo, hi = box.empty() ? Vec3{} : box.hi;
     g.centre = (lo + hi) * 0.5;
     // Offsets of 1e-5 of the half-diagonal stay ~100 float ulps above Embree's rounding of
     // centred coordinates, and far below any feature a radiosity scene resolves.
