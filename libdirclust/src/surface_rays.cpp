@@ -1,5 +1,7 @@
 #include "surface_rays.h"
 
+#include "dirclust/embree_scene.h"
+
 #include <embree3/rtcore.h>
 
 #include <algorithm>
@@ -34,10 +36,8 @@ SurfaceRays::SurfaceRays(const Scene& scene, const Solution& solution) {
         m_centre = box.centre();
         m_extent = std::max(box.diagonal(), 1e-300);
     }
-    m_device = rtcNewDevice("threads=1");  // traversal only; TBB drives parallelism
-    if (!m_device) throw InternalError("surface rays: rtcNewDevice failed");
-    m_scene = rtcNewScene(m_device);
-    rtcSetSceneFlags(m_scene, RTC_SCENE_FLAG_ROBUST);
+    m_embree = std::make_unique<EmbreeScene>("threads=1", "surface rays");  // traversal only; TBB drives parallelism
+    rtcSetSceneFlags(m_embree->scene(), RTC_SCENE_FLAG_ROBUST);
     std::vector<std::vector<uint32_t>> objectElements(scene.objects.size());
     for (uint32_t i = 0; i < solution.elements.size(); ++i)
         objectElements.at(solution.elements[i].object).push_back(i);
@@ -71,70 +71,30 @@ SurfaceRays::SurfaceRays(const Scene& scene, const Solution& solution) {
             }
         }
         if (tris.empty()) continue;
-        RTCGeometry g = rtcNewGeometry(m_device, RTC_GEOMETRY_TYPE_TRIANGLE);
-        auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
-                                                               3 * sizeof(float), verts.size() / 3));
-        auto* ib = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                                                                  3 * sizeof(uint32_t), tris.size() / 3));
-        if (!vb || !ib) {
-            rtcReleaseGeometry(g);
-            release();
-            throw InternalError("surface rays: Embree cannot allocate " + std::to_string(tris.size() / 3) +
-                                " triangles");
-        }
-        std::copy(verts.begin(), verts.end(), vb);
-        std::copy(tris.begin(), tris.end(), ib);
-        if (twoSided) {
-            rtcSetGeometryUserData(g, &m_geometries);  // resolved by geometry id in the filter
-            rtcSetGeometryIntersectFilterFunction(g, frontSideOnly);
-        }
-        rtcCommitGeometry(g);
-        const unsigned id = rtcAttachGeometry(m_scene, g);
-        rtcReleaseGeometry(g);
+        const unsigned id = m_embree->addTriangles(verts.data(), verts.size() / 3, tris.data(), tris.size() / 3,
+                                                   [&](RTCGeometry g) {
+                                                       if (!twoSided) return;
+                                                       // resolved by geometry id in the filter
+                                                       rtcSetGeometryUserData(g, &m_geometries);
+                                                       rtcSetGeometryIntersectFilterFunction(g, frontSideOnly);
+                                                   });
         if (m_geometries.size() <= id) m_geometries.resize(id + 1);
         m_geometries[id] = std::move(info);
     }
-    rtcCommitScene(m_scene);
-    if (rtcGetDeviceError(m_device) != RTC_ERROR_NONE) {
-        release();
-        throw InternalError("surface rays: Embree scene build failed");
-    }
+    m_embree->commit();
 }
 
-SurfaceRays::~SurfaceRays() { release(); }
-
-void SurfaceRays::release() {
-    if (m_scene) rtcReleaseScene(m_scene);
-    if (m_device) rtcReleaseDevice(m_device);
-    m_scene = nullptr;
-    m_device = nullptr;
-}
-
-namespace {
-void setRay(RTCRay& ray, const Vec3& org, const Vec3& dir, double tNear, double tFar) {
-    ray.org_x = float(org.x);
-    ray.org_y = float(org.y);
-    ray.org_z = float(org.z);
-    ray.dir_x = float(dir.x);
-    ray.dir_y = float(dir.y);
-    ray.dir_z = float(dir.z);
-    ray.tnear = float(tNear);
-    ray.tfar = std::isinf(tFar) ? std::numeric_limits<float>::infinity() : float(tFar);
-    ray.mask = 0xFFFFFFFFu;
-    ray.flags = 0;
-    ray.time = 0;
-}
-}  // namespace
+SurfaceRays::~SurfaceRays() = default;
 
 bool SurfaceRays::intersect(const Vec3& origin, const Vec3& direction, double tNear, double tFar,
                             SurfaceHit& hit) const {
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
     RTCRayHit rh;
-    setRay(rh.ray, origin - m_centre, direction, tNear, tFar);
+    rh.ray = EmbreeScene::ray(origin - m_centre, direction, tNear, tFar);
     rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
     rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-    rtcIntersect1(m_scene, &context, &rh);
+    rtcIntersect1(m_embree->scene(), &context, &rh);
     if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
     const Geometry& g = m_geometries[rh.hit.geomID];
     hit.object = g.object;
@@ -146,9 +106,8 @@ bool SurfaceRays::intersect(const Vec3& origin, const Vec3& direction, double tN
 bool SurfaceRays::occluded(const Vec3& origin, const Vec3& direction, double tNear, double tFar) const {
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
-    RTCRay ray;
-    setRay(ray, origin - m_centre, direction, tNear, tFar);
-    rtcOccluded1(m_scene, &context, &ray);
+    RTCRay ray = EmbreeScene::ray(origin - m_centre, direction, tNear, tFar);
+    rtcOccluded1(m_embree->scene(), &context, &ray);
     return ray.tfar < 0;
 }
 

@@ -11,14 +11,16 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "dirclust/reconstruct.h"
 #include "dirclust/scene.h"
 #include "dirclust/solution.h"
 
-struct RTCDeviceTy;
-struct RTCSceneTy;
+namespace dirclust {
+class EmbreeScene;
+}
 
 namespace dirclust::detail {
 
@@ -54,9 +56,7 @@ public:
     };
 
 private:
-    void release();
-    RTCDeviceTy* m_device = nullptr;
-    RTCSceneTy* m_scene = nullptr;
+    std::unique_ptr<EmbreeScene> m_embree;
     std::vector<Geometry> m_geometries;
     Vec3 m_centre;
     double m_extent = 1;

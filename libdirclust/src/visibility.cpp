@@ -5,17 +5,18 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <memory>
 #include <string>
 
+#include "dirclust/embree_scene.h"
 #include "dirclust/error.h"
 
 namespace dirclust {
 
 struct Visibility::Impl {
-    RTCDevice device = nullptr;
-    RTCScene scene = nullptr;
     mutable std::atomic<uint64_t> rays{0};
     std::atomic<int64_t> bytes{0};  ///< what Embree holds (its memory monitor)
+    std::unique_ptr<EmbreeScene> embree;  ///< last: released first, while `bytes` still counts
 };
 
 namespace {
@@ -46,9 +47,9 @@ void addFaces(const Object& object, const std::vector<Face>& faces, std::vector<
 }  // namespace
 
 Visibility::Visibility(const Scene& scene, const Vec3& origin, double scale) : m_impl(std::make_unique<Impl>()) {
-    m_impl->device = rtcNewDevice("threads=0");
-    if (!m_impl->device) throw Error("Embree: cannot create a device");
-    rtcSetDeviceMemoryMonitorFunction(m_impl->device, embreeMemoryMonitor, &m_impl->bytes);
+    m_impl->embree = std::make_unique<EmbreeScene>("threads=0", "visibility", [&](RTCDevice device) {
+        rtcSetDeviceMemoryMonitorFunction(device, embreeMemoryMonitor, &m_impl->bytes);
+    });
     // Group 0: objects without explicit levels; groups 1..31: subdivision objects by index
     // mod 31, each its own geometry with mask bit 1 << group.
     std::vector<std::vector<float>> vertices(32);
@@ -59,35 +60,20 @@ Visibility::Visibility(const Scene& scene, const Vec3& origin, double scale) : m
         addFaces(o, o.levels.empty() ? o.faces : o.levels.back().faces, vertices[size_t(group)], indices[size_t(group)],
                  origin, scale);
     }
-    m_impl->scene = rtcNewScene(m_impl->device);
     // MEDIUM (Embree's default) builds 5x faster than HIGH (spatial splits) and traverses as
     // fast on our scenes: bench/kernels_bench.cpp, BM_EmbreeBuild / BM_EmbreeOccluded.
-    rtcSetSceneBuildQuality(m_impl->scene, RTC_BUILD_QUALITY_MEDIUM);
+    rtcSetSceneBuildQuality(m_impl->embree->scene(), RTC_BUILD_QUALITY_MEDIUM);
     for (int group = 0; group < 32; ++group) {
         const auto& vs = vertices[size_t(group)];
         const auto& is = indices[size_t(group)];
         if (is.empty()) continue;
-        RTCGeometry g = rtcNewGeometry(m_impl->device, RTC_GEOMETRY_TYPE_TRIANGLE);
-        float* vb = static_cast<float*>(rtcSetNewGeometryBuffer(
-            g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), vs.size() / 3));
-        std::copy(vs.begin(), vs.end(), vb);
-        uint32_t* ib = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(
-            g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(uint32_t), is.size() / 3));
-        std::copy(is.begin(), is.end(), ib);
-        rtcSetGeometryMask(g, 1u << group);
-        rtcCommitGeometry(g);
-        rtcAttachGeometry(m_impl->scene, g);
-        rtcReleaseGeometry(g);
+        m_impl->embree->addTriangles(vs.data(), vs.size() / 3, is.data(), is.size() / 3,
+                                     [&](RTCGeometry g) { rtcSetGeometryMask(g, 1u << group); });
     }
-    rtcCommitScene(m_impl->scene);
-    if (rtcGetDeviceError(m_impl->device) != RTC_ERROR_NONE)
-        throw Error("Embree: scene build failed");
+    m_impl->embree->commit();
 }
 
-Visibility::~Visibility() {
-    if (m_impl->scene) rtcReleaseScene(m_impl->scene);
-    if (m_impl->device) rtcReleaseDevice(m_impl->device);
-}
+Visibility::~Visibility() = default;
 
 void Visibility::occluded(const Segment* segments, size_t count, uint8_t* occluded) const {
     RTCIntersectContext context;
@@ -105,7 +91,7 @@ void Visibility::occluded(const Segment* segments, size_t count, uint8_t* occlud
             r.tnear[k] = s.tNear; r.tfar[k] = s.tFar;
             r.time[k] = 0; r.mask[k] = s.mask; r.id[k] = 0; r.flags[k] = 0;
         }
-        rtcOccluded16(valid, m_impl->scene, &context, &r);
+        rtcOccluded16(valid, m_impl->embree->scene(), &context, &r);
         for (int k = 0; k < 16; ++k) occluded[i + size_t(k)] = r.tfar[k] < 0 ? 1 : 0;
     }
     // The rest (a link at the default 4 rays sends 4): packets of 4 or 8 with the unused
@@ -133,10 +119,10 @@ void Visibility::occluded(const Segment* segments, size_t count, uint8_t* occlud
                 r4.tnear[k] = r.tnear[k]; r4.tfar[k] = r.tfar[k];
                 r4.time[k] = 0; r4.mask[k] = r.mask[k]; r4.id[k] = 0; r4.flags[k] = 0;
             }
-            rtcOccluded4(valid4, m_impl->scene, &context, &r4);
+            rtcOccluded4(valid4, m_impl->embree->scene(), &context, &r4);
             for (size_t k = 0; k < rest; ++k) occluded[i + k] = r4.tfar[k] < 0 ? 1 : 0;
         } else {
-            rtcOccluded8(valid, m_impl->scene, &context, &r);
+            rtcOccluded8(valid, m_impl->embree->scene(), &context, &r);
             for (size_t k = 0; k < rest; ++k) occluded[i + k] = r.tfar[k] < 0 ? 1 : 0;
         }
         i += rest;
@@ -154,7 +140,7 @@ bool Visibility::intersect(const Vec3& origin, const Vec3& direction, double tFa
     rh.ray.id = 0; rh.ray.flags = 0;
     rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
     rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-    rtcIntersect1(m_impl->scene, &context, &rh);
+    rtcIntersect1(m_impl->embree->scene(), &context, &rh);
     ++m_impl->rays;
     if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
     if (tHit) *tHit = rh.ray.tfar;

@@ -13,6 +13,7 @@
 #include <string>
 
 #include "dirclust/brdf.h"
+#include "dirclust/embree_scene.h"
 #include "dirclust/error.h"
 #include "dirclust/hash.h"
 #include "dirclust/light.h"
@@ -89,48 +90,23 @@ size_t pickFromCdf(const std::vector<double>& cdf, double u) {
 
 class RayScene {
 public:
-    explicit RayScene(const Geometry& geometry) {
-        m_device = rtcNewDevice(nullptr);
-        if (!m_device)
-            throw InternalError("reference: cannot create the Embree device (error " +
-                                std::to_string(int(rtcGetDeviceError(nullptr))) + ")");
-        m_scene = rtcNewScene(m_device);
-        rtcSetSceneFlags(m_scene, RTC_SCENE_FLAG_ROBUST);
+    explicit RayScene(const Geometry& geometry) : m_embree(nullptr, "reference") {
+        rtcSetSceneFlags(m_embree.scene(), RTC_SCENE_FLAG_ROBUST);
         const size_t count = geometry.triangles.size();
         if (count > 0) {
-            RTCGeometry mesh = rtcNewGeometry(m_device, RTC_GEOMETRY_TYPE_TRIANGLE);
-            auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(
-                mesh, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), 3 * count));
-            auto* indices = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
-                mesh, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), count));
-            if (!vertices || !indices) {
-                rtcReleaseGeometry(mesh);
-                release();
-                throw InternalError("reference: Embree cannot allocate " + std::to_string(count) +
-                                    " triangles");
-            }
+            std::vector<float> vertices(9 * count);
+            std::vector<uint32_t> indices(3 * count);
             for (size_t i = 0; i < count; ++i) {
                 const Triangle& t = geometry.triangles[i];
                 const Vec3 corners[3] = {t.p0, t.p0 + t.e1, t.p0 + t.e2};
                 for (int k = 0; k < 3; ++k)
-                    for (int c = 0; c < 3; ++c) vertices[9 * i + 3 * k + c] = float(corners[k][c]);
-                for (int k = 0; k < 3; ++k) indices[3 * i + k] = unsigned(3 * i + k);
+                    for (int c = 0; c < 3; ++c) vertices[9 * i + 3 * size_t(k) + size_t(c)] = float(corners[k][c]);
+                for (int k = 0; k < 3; ++k) indices[3 * i + size_t(k)] = uint32_t(3 * i + size_t(k));
             }
-            rtcCommitGeometry(mesh);
-            rtcAttachGeometry(m_scene, mesh);
-            rtcReleaseGeometry(mesh);
+            m_embree.addTriangles(vertices.data(), 3 * count, indices.data(), count);
         }
-        rtcCommitScene(m_scene);
-        const RTCError error = rtcGetDeviceError(m_device);
-        if (error != RTC_ERROR_NONE) {
-            release();
-            throw InternalError("reference: Embree failed to build the scene (error " +
-                                std::to_string(int(error)) + ")");
-        }
+        m_embree.commit();
     }
-    ~RayScene() { release(); }
-    RayScene(const RayScene&) = delete;
-    RayScene& operator=(const RayScene&) = delete;
 
     /// Nearest hit along org + t·dir (dir unit), t in (0, inf): triangle index and
     /// barycentrics of corners 1 and 2.
@@ -139,10 +115,10 @@ public:
         RTCIntersectContext context;
         rtcInitIntersectContext(&context);
         RTCRayHit rayHit;
-        setRay(rayHit.ray, org, dir, std::numeric_limits<float>::infinity());
+        rayHit.ray = EmbreeScene::ray(org, dir, 0.0, std::numeric_limits<double>::infinity());
         rayHit.hit.geomID = RTC_INVALID_GEOMETRY_ID;
         rayHit.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-        rtcIntersect1(m_scene, &context, &rayHit);
+        rtcIntersect1(m_embree.scene(), &context, &rayHit);
         if (rayHit.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
         triangle = rayHit.hit.primID;
         b1 = rayHit.hit.u;
@@ -153,35 +129,13 @@ public:
     bool occluded(const Vec3& org, const Vec3& dir, double distance) const {
         RTCIntersectContext context;
         rtcInitIntersectContext(&context);
-        RTCRay ray;
-        setRay(ray, org, dir, float(distance));
-        rtcOccluded1(m_scene, &context, &ray);
+        RTCRay ray = EmbreeScene::ray(org, dir, 0.0, float(distance));
+        rtcOccluded1(m_embree.scene(), &context, &ray);
         return ray.tfar < 0;
     }
 
 private:
-    static void setRay(RTCRay& ray, const Vec3& org, const Vec3& dir, float tfar) {
-        ray.org_x = float(org.x);
-        ray.org_y = float(org.y);
-        ray.org_z = float(org.z);
-        ray.dir_x = float(dir.x);
-        ray.dir_y = float(dir.y);
-        ray.dir_z = float(dir.z);
-        ray.tnear = 0.0f;
-        ray.tfar = tfar;
-        ray.time = 0.0f;
-        ray.mask = 0xFFFFFFFFu;
-        ray.id = 0;
-        ray.flags = 0;
-    }
-    void release() {
-        if (m_scene) rtcReleaseScene(m_scene);
-        if (m_device) rtcReleaseDevice(m_device);
-        m_scene = nullptr;
-        m_device = nullptr;
-    }
-    RTCDevice m_device = nullptr;
-    RTCScene m_scene = nullptr;
+    EmbreeScene m_embree;
 };
 
 /// The faces that are the object's surface: the finest level of an explicit hierarchy (a
