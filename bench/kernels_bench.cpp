@@ -1,4 +1,4 @@
-// Google Benchmark kernels of the solver (issue 8): SH evaluation, cluster P(ω) and I(ω),
+// Google Benchmark kernels of the solver: SH evaluation, cluster P(ω) and I(ω),
 // link evaluation by kind, push–pull per element, and the ray-throughput ceiling of Embree 3
 // against the solver's own Visibility on the same segments.
 //

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Size sweep (issue 8, item 5): cubes in a room (dirclust_make_scene) from 1k polygons up to
+# Size sweep: cubes in a room (dirclust_make_scene) from 1k polygons up to
 # MAX_POLYGONS (default 1M) at fixed ε, for directional clustering with immediate push and
 # with stored incoming light, isotropic clustering, and (up to 4k polygons, where it is
 # still affordable) no clustering. Prints Markdown and writes bench/results/sweep.csv.

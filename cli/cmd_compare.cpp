@@ -1,5 +1,5 @@
 // dirclust compare A_DIR B_DIR [--reference2 C_DIR]: errors of solution A against B (the
-// reference), as JSON on stdout (DESIGN 5); C, a second independent reference, lets the
+// reference), as JSON on stdout (docs/validation.md); C, a second independent reference, lets the
 // reference's noise be measured and taken out (docs/compare.md).
 #include <iostream>
 #include <memory>

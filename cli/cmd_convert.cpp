@@ -1,4 +1,4 @@
-// dirclust convert IN OUT: scene and mesh conversion by extension (DESIGN 4.2), so that
+// dirclust convert IN OUT: scene and mesh conversion by extension (docs/format.md), so that
 // pipelines can script it. Inputs: a scene (.json, .usda) or a polygon mesh (.obj, .ply,
 // .off, .stl: one object with a default material). Outputs: scene JSON (with mesh files
 // beside it), .usda, the geometry as one .obj or .ply, or a POV-Ray scene for POV-Ray's

@@ -1,4 +1,4 @@
-// dirclust reference SCENE --out DIR: the Monte Carlo reference (DESIGN 4.2, 4.3, 5).
+// dirclust reference SCENE --out DIR: the Monte Carlo reference (docs/format.md).
 // dirclust reference SOLVE_DIR --lightmaps --out DIR: reference lightmaps at the texels of
 // the solve's lightmaps (docs/compare.md).
 #include <cerrno>

@@ -1,5 +1,5 @@
 // dirclust solve SCENE --out DIR: hierarchical radiosity with clustering; writes
-// report.json, faces.csv and the exported forms of DESIGN 4.3 into DIR.
+// report.json, faces.csv and the exported forms of docs/format.md into DIR.
 #include <cmath>
 #include <cstdio>
 #include <memory>

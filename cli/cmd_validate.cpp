@@ -1,6 +1,6 @@
 // dirclust validate [SCENE] --out DIR [--quick] [--stability] ...: accuracy against run time
 // on a scene (ε and SH-order sweep, Monte Carlo reference and its own convergence, images,
-// POV-Ray cross-check) and the stability cases (DESIGN 5). See docs/validation.md.
+// POV-Ray cross-check) and the stability cases; see docs/validation.md.
 //
 // Exit status: 0 when everything ran (and, with --stability, every case passed); 1 on a
 // user error or when a stability case failed (the report is written either way); 2 on an

@@ -1,4 +1,4 @@
-// The exported forms a solve writes beside report.json and faces.csv (DESIGN 4.3).
+// The exported forms a solve writes beside report.json and faces.csv (docs/format.md).
 #pragma once
 
 #include <memory>

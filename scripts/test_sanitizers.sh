@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Builds dirclust with AddressSanitizer + UndefinedBehaviorSanitizer (-DDIRCLUST_SANITIZE=ON)
-# in build-asan/ and runs the fast subset of the tests under it (issue 7, item 5).
+# in build-asan/ and runs the fast subset of the tests under it.
 #
 #   scripts/test_sanitizers.sh           # the fast subset (cold: ~9 min build, ~1 min tests)
 #   scripts/test_sanitizers.sh --all     # the whole suite (~4 min of tests on 2 cores)

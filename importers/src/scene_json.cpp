@@ -1,4 +1,4 @@
-// The dirclust-scene/1 JSON importer (DESIGN 4.1).
+// The dirclust-scene/1 JSON importer (docs/format.md).
 //
 // Strict by design: every key is known or an error, every value is type- and range-checked
 // before anything is allocated for it, and every message starts with the scene file and
@@ -76,7 +76,7 @@ void sinCosDegrees(double degrees, double& s, double& c) {
     c = std::cos(radians);
 }
 
-/// worldFromLocal = translate * Rz * Ry * Rx * scale (DESIGN 4.1 order: scale, then
+/// worldFromLocal = translate * Rz * Ry * Rx * scale (docs/format.md order: scale, then
 /// rotation about x, y, z, then translation).
 struct Transform {
     std::array<std::array<double, 3>, 3> linear{{{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}};

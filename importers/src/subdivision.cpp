@@ -1,7 +1,7 @@
 // Subdivision surfaces through OpenSubdiv (Far): the cage is validated, refined uniformly
 // to the requested level, and every vertex of every level is placed on the limit surface
 // with its limit normal. The refinement levels become the object's element tree
-// (DESIGN 2.4). Choices, also in docs/subdivision.md:
+// (docs/how-it-works.md). Choices, also in docs/subdivision.md:
 //
 // - Limit points and tangents are computed once, at the finest level, with
 //   Far::PrimvarRefiner::Limit. A vertex of a coarser level is the parent of a vertex of

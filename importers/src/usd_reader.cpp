@@ -660,7 +660,7 @@ private:
         // layers the diffuse under it (k_d = diffuseColor (1 - k_s)); the metallic workflow
         // splits diffuseColor into k_d = (1 - metallic) diffuseColor and
         // k_s = metallic diffuseColor (the 4% dielectric reflection is dropped so that plain
-        // materials stay Lambertian, DESIGN 2.10).
+        // materials stay Lambertian, docs/how-it-works.md).
         Material m;
         m.emission = emissive;
         Rgb ks, kd;

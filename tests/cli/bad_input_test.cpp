@@ -1,4 +1,4 @@
-// The bad-input matrix of issue 7 through the dirclust binary (DESIGN 4.2): every case
+// The bad-input matrix through the dirclust binary (docs/format.md): every case
 // runs `dirclust solve BAD --out DIR` and checks the exit status (1 for a user error), the
 // one message on stderr (naming the file, the key path or line, and the value), and that
 // nothing was written. The importers' unit tests check the messages of many more

@@ -1,4 +1,4 @@
-// Determinism through the dirclust binary (issue 7, item 6): faces.csv, and the lightmaps
+// Determinism through the dirclust binary: faces.csv, and the lightmaps
 // when the solve writes them, are byte-identical across --threads 1/2/4 and across
 // repeated runs with the same flags.
 #include <gtest/gtest.h>

@@ -1,4 +1,4 @@
-// Interrupted and time-limited solves through the dirclust binary (issue 7, items 2 and 3):
+// Interrupted and time-limited solves through the dirclust binary:
 // SIGINT or SIGTERM in the middle of a solve gives exit status 1, says so, and leaves the
 // output directory exactly as it was (no partial file, no staging folder); --time-budget
 // returns a complete, valid solution in about the budget.

@@ -1,4 +1,4 @@
-// --max-memory through the binary (issue 7, item 3): refinement stops before the process
+// --max-memory through the binary: refinement stops before the process
 // exceeds the limit, says so in the report and on stderr, and still returns a valid
 // solution; a limit below what the unrefined scene needs is refused with exit status 1.
 #include <gtest/gtest.h>

@@ -1,4 +1,4 @@
-// The point-to-polygon form factor against the closed forms of DESIGN 5, integrated over
+// The point-to-polygon form factor against closed forms, integrated over
 // the receiving rectangle with a fine midpoint rule.
 #include <gtest/gtest.h>
 

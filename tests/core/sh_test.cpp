@@ -146,7 +146,7 @@ TEST(Sh, ProjectionEvaluationRoundTrip) {
 }
 
 TEST(Sh, ClampedCosineOvershootAtOrder2) {
-    // DESIGN 2.3: at L = 2 the clamped cosine overshoots by ~6% at the peak and is ~+6% of
+    // docs/how-it-works.md: at L = 2 the clamped cosine overshoots by ~6% at the peak and is ~+6% of
     // the peak in the opposite direction; this is what clamping at 0 has to handle.
     std::vector<double> c(9, 0.0);
     shAddTangentSphere(2, {0, 0, 1}, 1.0, c.data());

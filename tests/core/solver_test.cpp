@@ -113,7 +113,7 @@ INSTANTIATE_TEST_SUITE_P(AllModes, FurnaceTest,
 namespace {
 
 /// 64 small, partly overlapping cubes on a floor under a square lamp: touching and
-/// interpenetrating surfaces (DESIGN 2.5), in an open scene.
+/// interpenetrating surfaces (docs/how-it-works.md), in an open scene.
 Scene overlappingCubes(double scale = 1.0) {
     Scene scene;
     const uint32_t lamp = addMaterial(scene, "lamp", Rgb(0), Rgb(5));
@@ -272,7 +272,7 @@ TEST(Solver, NearCoincidentSurfacesGainNoEnergy) {
     }
 }
 
-// Memory limit (issue 7, item 3), one layer below the CLI's test: a limit the unrefined
+// Memory limit, one layer below the CLI's test: a limit the unrefined
 // hierarchy already exceeds is an error; one between the unrefined and the refined sizes
 // stops refinement with a valid solution and the solver's data within the limit.
 TEST(Solver, MemoryLimitStopsRefinementWithinTheLimit) {

@@ -63,7 +63,7 @@ bool renderPov(const std::string& pov, const std::string& tag, int w, int h, con
 }
 
 // Relative RMS of `a` against `b` over pixels more than two pixels from an emitter of
-// `mask` (DESIGN 5's image comparison); `used` receives the pixel count.
+// `mask` (the image comparison of docs/validation.md); `used` receives the pixel count.
 double rmsAwayFromEmitters(const std::vector<float>& a, const Image& b, int w, int h, int& used) {
     double sq = 0, norm = 0;
     used = 0;
@@ -86,7 +86,7 @@ double rmsAwayFromEmitters(const std::vector<float>& a, const Image& b, int w, i
     return std::sqrt(sq / norm);
 }
 
-// DESIGN 5: scene.pov rendered by POV-Ray against renderSolution, relative RMS over pixels
+// docs/validation.md: scene.pov rendered by POV-Ray against renderSolution, relative RMS over pixels
 // that show no emitter and lie more than two pixels from one. This checks the camera, the
 // handedness conversion (left and right walls differ), winding and colours end to end.
 TEST(Pov, BakedSceneMatchesRenderSolution) {

@@ -1,4 +1,4 @@
-// scene.usda with lightmaps (exporters issue item 3): vertexRadiance, writeUsda's extras,
+// scene.usda with lightmaps: vertexRadiance, writeUsda's extras,
 // and three.js's USDLoader (an independent reader) loading what a solve writes.
 #include <gtest/gtest.h>
 

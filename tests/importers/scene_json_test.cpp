@@ -1,4 +1,4 @@
-// The dirclust-scene/1 importer (DESIGN 4.1): geometry, orientation, transforms, and the
+// The dirclust-scene/1 importer (docs/format.md): geometry, orientation, transforms, and the
 // message of every refusal.
 #include <gtest/gtest.h>
 

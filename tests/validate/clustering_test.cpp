@@ -14,7 +14,7 @@ using namespace dirclust;
 namespace {
 
 struct ObjectError {
-    double relRms = 0;    ///< DESIGN 5 metric restricted to the object's faces
+    double relRms = 0;    ///< error metric of docs/format.md restricted to the object's faces
     double refNoise = 0;  ///< the same norm of the reference's standard errors
 };
 

@@ -1,4 +1,4 @@
-// The Monte Carlo reference against the closed forms of DESIGN 5. Every physical check is
+// The Monte Carlo reference against closed forms. Every physical check is
 // "within three standard errors", with the standard error the one the reference computes,
 // and also asserts that this error is small, so that a pass means something.
 #include "dirclust/validate/reference.h"

@@ -1,4 +1,4 @@
-// Image arithmetic of `validate`: the DESIGN 5 pixel mask and metric, and display PNGs.
+// Image arithmetic of `validate`: the pixel mask and the error metric of docs/format.md, and display PNGs.
 #include <algorithm>
 #include <cmath>
 #include <limits>

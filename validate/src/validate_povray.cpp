@@ -1,4 +1,4 @@
-// The POV-Ray cross-check of `validate` (DESIGN 5): scene_physical.pov rendered by POV-Ray's
+// The POV-Ray cross-check of `validate` (docs/validation.md): scene_physical.pov rendered by POV-Ray's
 // own radiosity, and scene.pov (the solution baked into vertex colours), each compared with
 // the solver's render and the Monte Carlo reference image over the usable pixels.
 //

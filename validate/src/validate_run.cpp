@@ -375,7 +375,7 @@ ValidationOutcome runValidation(const ValidateOptions& options, const std::files
     };
     std::vector<Config> configs;
     for (int l : data.shOrders) configs.push_back({Clustering::Directional, l, base.gather});
-    // The gather the paper discusses and does not evaluate (DESIGN 2.6), at the default order.
+    // The gather the paper discusses and does not evaluate (docs/how-it-works.md), at the default order.
     const GatherMode otherGather = base.gather == GatherMode::ImmediatePush
                                        ? GatherMode::StoredIncoming
                                        : GatherMode::ImmediatePush;

@@ -1,4 +1,4 @@
-// The stiff and extreme cases of DESIGN 5, generated in code. Each case states its expected
+// The stiff and extreme cases of docs/validation.md, generated in code. Each case states its expected
 // result, where that result comes from, and the tolerance; every solve of every case is also
 // held to the checks that need no expected value: all radiosities, irradiances and energy
 // terms finite, no negative radiosity or irradiance, escaped power >= −tolerance × emitted
@@ -292,7 +292,7 @@ void emitterRange(StabilityCase& c, const StabilityOptions& options) {
                     joinNumbers(std::vector<double>(decades.begin(), decades.end()));
     c.expected =
         "each receiver B = F·π·Le with F = 0.19982 (parallel unit squares at distance 1, "
-        "DESIGN 5). The solver refines a link when it carries more than ε = 1e-3 of the total "
+        "docs/validation.md). The solver refines a link when it carries more than ε = 1e-3 of the total "
         "emitted power, so what it guarantees is an error in each receiver's power below ε of "
         "the total (dim regions get only the refinement that closeness forces), and 2% on the "
         "brightest region, whose links are resolved. Deviation: the larger of |ΔΦ|/(ε Φ_total) "

@@ -1,4 +1,4 @@
-// BRDFs of the scene model (DESIGN 2.7): evaluation, importance sampling and directional
+// BRDFs of the scene model (docs/how-it-works.md): evaluation, importance sampling and directional
 // albedo. No I/O, no state: every function is pure and thread-safe.
 //
 // Conventions for every function below:

@@ -1,4 +1,4 @@
-// Glossy scattering in spherical harmonics (DESIGN 2.7, paper Eq. 12): turns the light
+// Glossy scattering in spherical harmonics (docs/how-it-works.md, paper Eq. 12): turns the light
 // arriving at a surface element into the radiant intensity it reflects, for any surface
 // orientation.
 //

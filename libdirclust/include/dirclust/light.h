@@ -1,4 +1,4 @@
-// Radiant intensity of point lights (DESIGN 2.8). Pure functions, thread-safe, no I/O.
+// Radiant intensity of point lights (docs/how-it-works.md). Pure functions, thread-safe, no I/O.
 #pragma once
 
 #include "dirclust/scene.h"

@@ -35,7 +35,7 @@ struct Image {
     int height = 0;
     std::vector<float> rgb;            ///< width × height × 3
     /// 1 where some sample of the pixel saw the front of an emitter (for comparisons that
-    /// exclude emitter pixels, DESIGN 5); empty when not computed.
+    /// exclude emitter pixels, docs/validation.md); empty when not computed.
     std::vector<uint8_t> emitterMask;
     /// What each pixel shows (PixelRegion), for errors split by region; empty when not computed.
     std::vector<uint8_t> region;

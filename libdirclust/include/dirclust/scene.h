@@ -79,7 +79,7 @@ struct Object {
 
 enum class LightType : uint8_t { Point, Spot, ShDistribution };
 
-/// A point light: a leaf with no area that only emits (DESIGN 2.8).
+/// A point light: a leaf with no area that only emits (docs/how-it-works.md).
 struct Light {
     std::string name;
     LightType type = LightType::Point;

@@ -1,4 +1,4 @@
-// faces.csv (DESIGN 4.3): one row per input polygon with its area-averaged radiosity,
+// faces.csv (docs/format.md): one row per input polygon with its area-averaged radiosity,
 // written by `solve` and `reference` and read by `compare`.
 //
 // Columns: object,face,area,r,g,b[,se_r,se_g,se_b]. `object` is the object name (quoted

@@ -1,4 +1,4 @@
-// Writing a Scene as a dirclust-scene/1 file (DESIGN 4.1), so that loadScene reads back the
+// Writing a Scene as a dirclust-scene/1 file (docs/format.md), so that loadScene reads back the
 // same scene: geometry (points within float precision: mesh files are read in single
 // precision), materials, lights, camera, solver defaults and the unit.
 //

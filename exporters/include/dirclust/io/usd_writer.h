@@ -33,7 +33,7 @@ struct UsdExtras {
     std::vector<UsdObjectExtras> objects;
 };
 
-/// Writes the scene as .usda text (DESIGN 4.3 scene.usda). With `extras`, an object with a
+/// Writes the scene as .usda text (docs/convert.md). With `extras`, an object with a
 /// lightmap binds the Material of its lightmap file, /World/Lightmaps/<file stem> (one per
 /// file: the meshes of one atlas page share it; a UsdPreviewSurface whose emissiveColor is a
 /// UsdUVTexture of the lightmap, sourceColorSpace "raw", st from a UsdPrimvarReader_float2

@@ -1,4 +1,4 @@
-// Reading scenes: the dirclust-scene/1 JSON format (DESIGN 4.1), a USD stage standing in
+// Reading scenes: the dirclust-scene/1 JSON format (docs/format.md), a USD stage standing in
 // for a whole scene, and polygon meshes through OpenMesh.
 #pragma once
 

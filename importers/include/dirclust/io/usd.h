@@ -1,5 +1,5 @@
-// USD (.usda text) reading and writing for the subset DESIGN 4.1 and the importers issue
-// list. There is no USD library in Debian; this is a strict reader: anything outside the
+// USD (.usda text) reading for the subset of docs/usd.md (the writer is
+// dirclust/io/usd_writer.h, in the exporters). There is no USD library in Debian; this is a strict reader: anything outside the
 // subset is an error naming the prim path and the construct.
 #pragma once
 

@@ -1,4 +1,4 @@
-// Comparison of two solutions (DESIGN 5): `dirclust compare A_DIR B_DIR`, B the reference.
+// Comparison of two solutions (docs/validation.md): `dirclust compare A_DIR B_DIR`, B the reference.
 //
 // Metric: relative RMS over faces, sqrt(Σ_f A_f |B_f − B_f^ref|² / Σ_f A_f |B_f^ref|²) with
 // |·| the Euclidean norm over the three channels and A_f the reference's face area; the same
@@ -120,7 +120,7 @@ struct LightmapComparison {
 struct CompareResult {
     /// Faces compared (0 when B has no faces.csv: a lightmap or image reference alone).
     size_t faces = 0;
-    /// The DESIGN 5 metric; 0 when both are zero everywhere, NaN when only the reference is.
+    /// The error metric of docs/format.md; 0 when both are zero everywhere, NaN when only the reference is.
     double relativeRms = 0;
     std::optional<double> referenceNoise;     ///< when B has se columns
     std::vector<ObjectComparison> objects;    ///< in order of first appearance in B

@@ -1,4 +1,4 @@
-// Monte Carlo reference (DESIGN 5): unbiased path tracing of a Scene with the BRDFs of
+// Monte Carlo reference (docs/validation.md): unbiased path tracing of a Scene with the BRDFs of
 // brdf.h, giving the area-averaged radiosity of every input polygon with its standard
 // error, and optionally a linear radiance image from the scene camera.
 //

@@ -1,4 +1,4 @@
-// `dirclust validate` (DESIGN 5): accuracy against run time on one scene, and the stiff and
+// `dirclust validate` (docs/validation.md): accuracy against run time on one scene, and the stiff and
 // extreme stability cases.
 //
 // Scene validation (runValidation) measures, on one scene:
@@ -117,7 +117,7 @@ EqualErrorRatio equalErrorRatio(const CurvePoint& solver, const std::vector<Curv
 // ------------------------------------------------------------------------------------------
 // Images
 
-/// Pixels a comparison may use (DESIGN 5): those that show no emitter and lie more than
+/// Pixels a comparison may use (docs/validation.md): those that show no emitter and lie more than
 /// `radius` pixels (Chebyshev distance) from one. `emitterMask` has width·height entries,
 /// non-zero where a pixel shows an emitter. Returns 1 for usable pixels.
 std::vector<uint8_t> usablePixels(const std::vector<uint8_t>& emitterMask, int width, int height,
@@ -167,7 +167,7 @@ struct ValidateOptions {
     int threads = 0;         ///< worker threads for solver and reference, 0 = all cores
     std::string povrayExecutable = "povray";
     std::string gnuplotExecutable = "gnuplot";
-    /// Also sweep the other gather mode (stored incoming light vs immediate push, DESIGN 2.6)
+    /// Also sweep the other gather mode (stored incoming light vs immediate push, docs/how-it-works.md)
     /// with directional clustering at the default order.
     bool gatherModes = true;
     /// Also run the stability cases and include them in the report.
