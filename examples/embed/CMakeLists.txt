@@ -8,7 +8,7 @@
 cmake_minimum_required(VERSION 3.20)
 project(dirclust_embed LANGUAGES CXX)
 
-find_package(dirclust 0.7 CONFIG REQUIRED OPTIONAL_COMPONENTS importers exporters validate)
+find_package(dirclust CONFIG REQUIRED OPTIONAL_COMPONENTS importers exporters validate)
 
 add_executable(embed embed.cpp)
 target_link_libraries(embed PRIVATE dirclust::dirclust)
