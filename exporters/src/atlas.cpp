@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "dirclust/error.h"
+#include "dirclust/io/charts.h"
 #include "dirclust/io/lightmap.h"
 #include "dirclust/io/output_stage.h"
 #include "lightmap_internal.h"
@@ -28,61 +29,6 @@ double objectArea(const Object& obj) {
     for (const Face& f : obj.faces) a += faceArea(obj, f);
     return a;
 }
-
-// Skyline bottom-left packing of rectangles (no rotation: an object's UV scale-offset
-// cannot express one) into pages of side `page`. Items go tallest first (then widest, then
-// in index order, so the layout is deterministic); each takes the lowest, then leftmost,
-// position on any open page, or opens a new page. Every item must fit an empty page.
-struct Skyline {
-    struct Segment {
-        int x, y, w;
-    };
-    std::vector<Segment> segments;
-
-    explicit Skyline(int width) : segments{{0, 0, width}} {}
-
-    // Lowest y at which a w-wide item can sit with its left edge at segment i, or -1.
-    int fitAt(size_t i, int w, int width) const {
-        if (segments[i].x + w > width) return -1;
-        int y = 0, left = w;
-        for (size_t j = i; left > 0; ++j) {
-            if (j >= segments.size()) return -1;
-            y = std::max(y, segments[j].y);
-            left -= segments[j].w;
-        }
-        return y;
-    }
-
-    void place(int x, int y, int w, int h) {
-        std::vector<Segment> next;
-        next.reserve(segments.size() + 2);
-        bool inserted = false;
-        for (const Segment& s : segments) {
-            const int s0 = s.x, s1 = s.x + s.w;
-            if (s1 <= x || s0 >= x + w) {
-                if (s0 >= x + w && !inserted) {
-                    next.push_back({x, y + h, w});
-                    inserted = true;
-                }
-                next.push_back(s);
-                continue;
-            }
-            if (s0 < x) next.push_back({s0, s.y, x - s0});
-            if (!inserted) {
-                next.push_back({x, y + h, w});
-                inserted = true;
-            }
-            if (s1 > x + w) next.push_back({x + w, s.y, s1 - x - w});
-        }
-        if (!inserted) next.push_back({x, y + h, w});
-        // Merge neighbours at one height, so the skyline stays short.
-        segments.clear();
-        for (const Segment& s : next) {
-            if (!segments.empty() && segments.back().y == s.y) segments.back().w += s.w;
-            else segments.push_back(s);
-        }
-    }
-};
 
 }  // namespace
 
@@ -149,51 +95,31 @@ AtlasLayout layoutAtlas(const Scene& scene, const LightmapOptions& options) {
         if (!lowered[o].empty()) layout.warnings.push_back(lowered[o]);
     }
 
+    // Object rectangles into pages: skyline bottom-left (charts.h), larger first, without
+    // rotation (an object's UV scale-offset cannot express one).
     std::vector<size_t> order;
+    std::vector<PackItem> items;
     for (size_t o = 0; o < n; ++o)
-        if (area[o] > 0) order.push_back(o);
-    std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
-        const LightmapUvs &ua = layout.objects[a].uvs, &ub = layout.objects[b].uvs;
-        return ua.height != ub.height ? ua.height > ub.height : ua.width > ub.width;
-    });
-    std::vector<Skyline> pages;
-    std::vector<int> usedWidth, usedHeight;
-    for (size_t o : order) {
-        AtlasEntry& e = layout.objects[o];
-        const int w = e.uvs.width, h = e.uvs.height;
-        int bestPage = -1, bestX = 0, bestY = 0;
-        for (size_t p = 0; p < pages.size() && bestPage < 0; ++p) {
-            int by = -1, bx = 0;
-            for (size_t i = 0; i < pages[p].segments.size(); ++i) {
-                const int y = pages[p].fitAt(i, w, page);
-                if (y < 0 || y + h > page) continue;
-                if (by < 0 || y < by) {
-                    by = y;
-                    bx = pages[p].segments[i].x;
-                }
-            }
-            if (by >= 0) {
-                bestPage = int(p);
-                bestX = bx;
-                bestY = by;
-            }
+        if (area[o] > 0) {
+            order.push_back(o);
+            items.push_back({layout.objects[o].uvs.width, layout.objects[o].uvs.height});
         }
-        if (bestPage < 0) {
-            pages.emplace_back(page);
-            usedWidth.push_back(0);
-            usedHeight.push_back(0);
-            bestPage = int(pages.size() - 1);
-        }
-        pages[size_t(bestPage)].place(bestX, bestY, w, h);
-        e.page = bestPage;
-        e.x = bestX;
-        e.y = bestY;
-        usedWidth[size_t(bestPage)] = std::max(usedWidth[size_t(bestPage)], bestX + w);
-        usedHeight[size_t(bestPage)] = std::max(usedHeight[size_t(bestPage)], bestY + h);
+    const std::vector<PackPlacement> placed = packRects(items, page, page, false);
+    size_t pageCount = 0;
+    for (const PackPlacement& p : placed) pageCount = std::max(pageCount, size_t(p.page + 1));
+    std::vector<int> usedWidth(pageCount, 0), usedHeight(pageCount, 0);
+    for (size_t k = 0; k < order.size(); ++k) {
+        AtlasEntry& e = layout.objects[order[k]];
+        DC_CHECK(placed[k].page >= 0);  // every rectangle fits a page (lowered above)
+        e.page = placed[k].page;
+        e.x = placed[k].x;
+        e.y = placed[k].y;
+        usedWidth[size_t(e.page)] = std::max(usedWidth[size_t(e.page)], e.x + e.uvs.width);
+        usedHeight[size_t(e.page)] = std::max(usedHeight[size_t(e.page)], e.y + e.uvs.height);
     }
-    for (size_t p = 0; p < pages.size(); ++p) {
+    for (size_t p = 0; p < pageCount; ++p) {
         AtlasPage ap;
-        const bool last = p + 1 == pages.size();
+        const bool last = p + 1 == pageCount;
         ap.width = last ? std::min(page, trimmedSide(usedWidth[p])) : page;
         ap.height = last ? std::min(page, trimmedSide(usedHeight[p])) : page;
         ap.file = "lightmaps/atlas" + std::to_string(p) + ".exr";
