@@ -123,13 +123,15 @@ std::string inputUvProblem(const Scene& scene, const Object& obj) {
     constexpr int kGrid = 512;
     std::vector<uint8_t> hits(size_t(kGrid) * kGrid, 0);
     size_t covered = 0, overlapped = 0;
+    // Indices first, all of them: a bad one is an error whatever else the UVs are.
+    for (size_t f = 0; f < obj.faces.size(); ++f)
+        for (int k = 0; k < obj.faces[f].count; ++k)
+            if (obj.faces[f].uv[k] >= obj.uvs.size())
+                throw Error(scene.path + ": object " + obj.name + " face " + std::to_string(f) + " uses UV index " +
+                            std::to_string(obj.faces[f].uv[k]) + " of " + std::to_string(obj.uvs.size()));
     for (size_t f = 0; f < obj.faces.size(); ++f) {
         const Face& face = obj.faces[f];
         for (int k = 0; k < face.count; ++k) {
-            if (face.uv[k] >= obj.uvs.size())
-                throw Error(scene.path + ": object " + obj.name + " face " + std::to_string(f) +
-                            " uses UV index " + std::to_string(face.uv[k]) + " of " +
-                            std::to_string(obj.uvs.size()));
             const Vec2 t = obj.uvs[face.uv[k]];
             if (!(t.u >= 0 && t.u <= 1 && t.v >= 0 && t.v <= 1))
                 return "face " + std::to_string(f) + " has UV (" + std::to_string(t.u) + ", " +
@@ -215,14 +217,7 @@ std::optional<LightmapUvs> lightmapUvsFitting(const Scene& scene, uint32_t objec
         double area3 = 0, areaUv = 0;
         for (size_t f = 0; f < obj.faces.size(); ++f) {
             const Face& face = obj.faces[f];
-            for (int k = 0; k < face.count; ++k) {
-                if (face.uv[k] >= obj.uvs.size())
-                    throw Error(scene.path + ": object " + obj.name + " face " +
-                                std::to_string(f) + " uses UV index " +
-                                std::to_string(face.uv[k]) + " of " +
-                                std::to_string(obj.uvs.size()));
-                out.faceUv[f][k] = obj.uvs[face.uv[k]];
-            }
+            for (int k = 0; k < face.count; ++k) out.faceUv[f][k] = obj.uvs[face.uv[k]];  // indices checked above
             area3 += faceArea(obj, face);
             const auto& t = out.faceUv[f];
             for (int k = 1; k + 1 < face.count; ++k)
